@@ -36,7 +36,7 @@ from freefloat.problem import (
 )
 from freefloat.refinement import HOnly, HPAdaptive, PHAdaptive, POnly
 from freefloat.solution import PhaseSolution, Solution
-from freefloat.transcription import Gauss, Radau
+from freefloat.transcription import Derivatives, Gauss, Radau
 
 _LAZY_ROOMS = ("models", "robots", "problems", "refinement", "collocation")
 
@@ -45,6 +45,7 @@ __all__ = [
     "BoundaryConstraint",
     "ConfigError",
     "Control",
+    "Derivatives",
     "FreefloatError",
     "Gauss",
     "Guess",

@@ -23,7 +23,8 @@ from freefloat.problem import Problem
 from freefloat.refinement import RefinementStep, Refiner, get_refiner
 from freefloat.refinement.warm_start import dual_values, primal_values
 from freefloat.solution import Solution, build_solution
-from freefloat.transcription import Radau, Scheme, guess_values, transcribe
+from freefloat.transcription import Derivatives, Radau, Scheme, guess_values, transcribe
+from freefloat.transcription.derivatives import as_derivatives
 
 DEFAULT_MESH = Mesh.uniform(10, 4)
 """Initial mesh when none is given: ten intervals of four points (GPOPS-II's default)."""
@@ -239,6 +240,7 @@ def solve(
     auto_scale: bool = True,
     warm_start: bool | str = True,
     expand: bool | None = None,
+    derivatives: Derivatives | str | None = None,
     throw: bool = False,
     verbose: bool = False,
     callback: Callable[[MeshIteration], None] | None = None,
@@ -269,6 +271,10 @@ def solve(
     expand : bool, optional
         Expand the NLP to SX before creating IPOPT (see :class:`freefloat.nlp.NLPSolver`);
         default: the NLP layer's default.
+    derivatives : Derivatives or {"nodes", "graph"}, optional
+        How the exact Jacobian and Hessian are computed: per-node Functions assembled by
+        sparse scatter (the default), optionally compiled to C (``Derivatives(jit="auto")``)
+        and threaded; or CasADi's differentiation of the whole graph (``"graph"``).
     throw : bool
         Raise :class:`~freefloat.SolverError` when the status is not ``SOLVED`` instead of
         returning a result with that status.
@@ -297,6 +303,7 @@ def solve(
         refiner = get_refiner(refiner)
     _check_arguments(limits, refiner, callback)
     mode = _warm_start_mode(warm_start)
+    derivative_options = as_derivatives(derivatives)
     solver_options: dict[str, Any] = {} if expand is None else {"expand": bool(expand)}
     meshes = _initial_meshes(problem, mesh)
     state = refiner.init(problem, meshes) if refiner is not None else None
@@ -311,7 +318,12 @@ def solve(
         t_build = time.perf_counter()
         values = primal_values(previous, meshes, scheme) if previous and mode else None
         transcription = transcribe(
-            problem, meshes, scheme, auto_scale=auto_scale, initial_values=values
+            problem,
+            meshes,
+            scheme,
+            auto_scale=auto_scale,
+            initial_values=values,
+            derivatives=derivative_options,
         )
         transcribe_time = time.perf_counter() - t_build
         duals = dual_values(previous, transcription) if previous and mode == "primal-dual" else None

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -15,7 +15,7 @@ from freefloat.mesh import Mesh
 from freefloat.models import FreeFloatingRobot
 from freefloat.planning import EndEffectorTarget, PointToPoint, Weights
 from freefloat.refinement import Refiner, get_refiner
-from freefloat.transcription import Gauss, Radau, Scheme
+from freefloat.transcription import Derivatives, Gauss, Radau, Scheme
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,7 @@ class SolveSetup:
     limits: Limits
     ipopt: dict[str, Any]
     warm_start: bool
+    derivatives: Derivatives = field(default_factory=Derivatives)
 
 
 def _reraise(config: Config, section: str, error: FreefloatError) -> ConfigError:
@@ -112,10 +113,11 @@ def build_setup(config: Config) -> SolveSetup:
             max_wall_time=m.max_wall_time if math.isfinite(m.max_wall_time) else math.inf,
         )
         mesh = Mesh.uniform(m.intervals, m.degree)
+        derivatives = Derivatives(method=m.derivatives, jit=m.jit, threads=m.threads)
     except FreefloatError as error:
         raise _reraise(config, "method", error) from None
     _check_ipopt(config)
-    return SolveSetup(scheme, refiner, mesh, limits, dict(config.ipopt), m.warm_start)
+    return SolveSetup(scheme, refiner, mesh, limits, dict(config.ipopt), m.warm_start, derivatives)
 
 
 def _check_ipopt(config: Config) -> None:

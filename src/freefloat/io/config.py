@@ -12,7 +12,9 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
-                       max_mesh_iterations, max_points, max_wall_time
+                       max_mesh_iterations, max_points, max_wall_time,
+                       derivatives ("nodes" | "graph"), jit (true | false | "auto",
+                       default "auto"), threads
     [method.initial_mesh] intervals, degree
     [method.options]   refiner options (e.g. r_max)
     [ipopt]            IPOPT options, passed through
@@ -80,6 +82,9 @@ _METHOD_KEYS = (
     "max_wall_time",
     "initial_mesh",
     "options",
+    "derivatives",
+    "jit",
+    "threads",
 )
 _MESH_KEYS = ("intervals", "degree")
 _OUTPUT_KEYS = ("directory", "figures", "animation")
@@ -100,6 +105,9 @@ class MethodConfig:
     intervals: int = 1
     degree: int = 10
     options: dict[str, Any] = field(default_factory=dict)
+    derivatives: str = "nodes"
+    jit: bool | str = "auto"
+    threads: int = 1
 
 
 @dataclass(frozen=True)
@@ -465,6 +473,17 @@ class _Reader:
             )
         if "degree" in mesh:
             values["degree"] = self.integer(mesh["degree"], "method.initial_mesh.degree", 1, 400)
+        if "derivatives" in table:
+            values["derivatives"] = self.string(
+                table["derivatives"], "method.derivatives", ("nodes", "graph")
+            )
+        if "jit" in table:
+            jit = table["jit"]
+            if not (isinstance(jit, bool) or jit == "auto"):
+                raise self.fail("method.jit", 'true, false or "auto"', jit, 'e.g. jit = "auto".')
+            values["jit"] = jit
+        if "threads" in table:
+            values["threads"] = self.integer(table["threads"], "method.threads", 1, 256)
         options = self.table(table, "options", optional=True, prefix="method.")
         values["options"] = {k: self._option(v, f"method.options.{k}") for k, v in options.items()}
         return MethodConfig(**values)

@@ -80,6 +80,7 @@ def run_config(
             ipopt=setup.ipopt,
             limits=setup.limits,
             warm_start=setup.warm_start,
+            derivatives=setup.derivatives,
             verbose=verbose,
             callback=report,
         )

@@ -214,7 +214,15 @@ class NLPSolver:
                 "error_on_fail": False,
             }
             nlp: dict[str, Any] = {"x": self.nlp.z, "f": self.nlp.f, "g": self.nlp.g}
-            opts.update(_split_derivatives(self.nlp) if not self._expand else {})
+            supplied = {
+                "grad_f": self.nlp.grad_f,
+                "jac_g": self.nlp.jac_g,
+                "hess_lag": self.nlp.hess_lag,
+            }
+            if all(fn is not None for fn in supplied.values()):
+                opts.update(supplied)
+            elif not self._expand:
+                opts.update(_split_derivatives(self.nlp))
             try:
                 self._solvers[warm] = ca.nlpsol("freefloat_nlp", "ipopt", nlp, opts)  # type: ignore[call-overload]
             except RuntimeError as error:

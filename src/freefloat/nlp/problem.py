@@ -32,6 +32,11 @@ class NLP:
         neither.
     linear_jacobian : casadi.DM, optional
         Constant sparse Jacobian of the linear part of ``g``.
+    grad_f, jac_g, hess_lag : casadi.Function, optional
+        Exact derivatives supplied by the caller, in nlpsol's signatures (``(x, p) -> (f,
+        grad_f_x)``, ``(x, p) -> (g, jac_g_x)`` and ``(x, p, lam_f, lam_g) ->
+        triu_hess_gamma_x_x``); all or none. The solver uses them instead of differentiating
+        ``f`` and ``g`` itself.
     """
 
     z: ca.MX | ca.SX
@@ -44,6 +49,9 @@ class NLP:
     z0: np.ndarray
     g_nonlinear: ca.MX | ca.SX | None = None
     linear_jacobian: ca.DM | None = None
+    grad_f: ca.Function | None = None
+    jac_g: ca.Function | None = None
+    hess_lag: ca.Function | None = None
 
     @property
     def n_variables(self) -> int:

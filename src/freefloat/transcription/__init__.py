@@ -1,11 +1,13 @@
 """Problem x Mesh x Scheme -> NLP with a documented decision-vector layout; builds, never solves."""
 
 from freefloat.transcription.build import Transcription, guess_values, transcribe
+from freefloat.transcription.derivatives import Derivatives
 from freefloat.transcription.discretisation import Discretisation, discretise
 from freefloat.transcription.layout import NLPLayout, PhaseLayout, PhaseValues
 from freefloat.transcription.schemes import Gauss, Radau, Scheme
 
 __all__ = [
+    "Derivatives",
     "Discretisation",
     "Gauss",
     "NLPLayout",

@@ -19,6 +19,16 @@ from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import Mesh
 from freefloat.nlp import NLP
 from freefloat.problem import Phase, Problem, variable_scales
+from freefloat.transcription.derivatives import (
+    Derivatives,
+    NodeFunctions,
+    PhaseNodes,
+    PhaseScaling,
+    as_derivatives,
+    assemble,
+    evaluated_functions,
+    scaling_constants,
+)
 from freefloat.transcription.discretisation import Discretisation, discretise
 from freefloat.transcription.layout import NLPLayout, PhaseLayout, PhaseValues
 from freefloat.transcription.schemes import Gauss, Radau, Scheme
@@ -64,6 +74,7 @@ def transcribe(
     *,
     auto_scale: bool = True,
     initial_values: Sequence[PhaseValues] | None = None,
+    derivatives: Derivatives | str | None = None,
 ) -> Transcription:
     """Transcribe ``problem`` on ``meshes`` (one per phase, or one for all) with ``scheme``.
 
@@ -77,6 +88,11 @@ def transcribe(
         Scale variables from their bounds (GPOPS-II's rule); explicit scales always apply.
     initial_values : sequence of PhaseValues, optional
         Starting point on these meshes; default: each phase's guess interpolated.
+    derivatives : Derivatives or {"nodes", "graph"}, optional
+        How the NLP's exact Jacobian and Hessian are computed (default ``Derivatives()``:
+        per-node Functions assembled by sparse scatter, see
+        :mod:`freefloat.transcription.derivatives`); ``"graph"``: CasADi differentiates the
+        whole NLP graph on each mesh (only the nonlinear part of ``g``).
     """
     scheme = Radau() if scheme is None else scheme
     if not isinstance(scheme, Radau | Gauss):
@@ -88,6 +104,7 @@ def transcribe(
                 "pass a scheme object, e.g. scheme=ff.Gauss().",
             )
         )
+    options = as_derivatives(derivatives)
     mesh_tuple = _meshes_for(problem, meshes)
     z_parts: list[ca.MX] = []
     offset = 0
@@ -97,6 +114,9 @@ def transcribe(
     g_parts: list[ca.MX] = []
     linear_parts: list[ca.MX | None] = []
     nonlinear_parts: list[ca.MX | None] = []
+    boundary_parts: list[ca.MX | None] = []  # nonlinear rows not made of node outputs
+    node_parts: list[tuple[_PhaseBuilder, Discretisation]] = []
+    mayer = ca.MX(0)
     lbg: list[np.ndarray] = []
     ubg: list[np.ndarray] = []
     lbz: list[np.ndarray] = []
@@ -112,6 +132,9 @@ def transcribe(
         g_parts.extend(built.g)
         linear_parts.extend(built.linear)
         nonlinear_parts.extend(built.nonlinear)
+        boundary_parts.extend(built.boundary)
+        node_parts.append((built, disc))
+        mayer = mayer + built.mayer
         lbg.extend(built.lbg)
         ubg.extend(built.ubg)
         objective = objective + built.objective
@@ -129,6 +152,7 @@ def transcribe(
         g_parts.append(value)
         linear_parts.append(None)
         nonlinear_parts.append(value)
+        boundary_parts.append(value)
         lbg.append(link.bounds[0])
         ubg.append(link.bounds[1])
         linkage_slices.append(slice(g_offset, g_offset + n))
@@ -159,12 +183,41 @@ def transcribe(
         ]
         return ca.vertcat(*blocks) if blocks else ca.MX(0, 1)
 
-    f, g, g_linear, g_nonlinear = ca.substitute(
-        [objective, ca.vertcat(*g_parts), stacked(linear_parts), stacked(nonlinear_parts)],
+    has_boundary = any(part is not None for part in boundary_parts)
+    f, g, g_linear, g_nonlinear, f_rest, g_rest = ca.substitute(
+        [
+            objective,
+            ca.vertcat(*g_parts),
+            stacked(linear_parts),
+            stacked(nonlinear_parts),
+            mayer,
+            stacked(boundary_parts),
+        ],
         [z],
         [z_symbol],
     )
     linear_jacobian = ca.evalf(ca.jacobian(g_linear, z_symbol))
+    grad_f = jac_g = hess_lag = None
+    if options.method == "nodes":
+        nodes = [
+            built.nodes(
+                disc,
+                int(g_offset),
+                layout.objective_scale,
+                evaluated_functions(built.phase, options),
+            )
+            for built, disc in node_parts
+        ]
+        grad_f, jac_g, hess_lag = assemble(
+            z_symbol,
+            f * layout.objective_scale,
+            g,
+            nodes,
+            linear_jacobian,
+            f_rest * layout.objective_scale,
+            g_rest if has_boundary else None,
+            threads=options.threads,
+        )
     nlp = NLP(
         z=z_symbol,
         f=f * layout.objective_scale,
@@ -176,6 +229,9 @@ def transcribe(
         z0=z0,
         g_nonlinear=g_nonlinear,
         linear_jacobian=linear_jacobian,
+        grad_f=grad_f,
+        jac_g=jac_g,
+        hess_lag=hess_lag,
     )
     return Transcription(problem, mesh_tuple, scheme, nlp, layout, tuple(discs))
 
@@ -232,6 +288,8 @@ class _PhaseBuilder:
         su, du = variable_scales(phase.controls, automatic=auto_scale)
         sp_, dp = variable_scales(phase.parameters, automatic=auto_scale)
         time_scale, time_shift = _time_scaling(phase, auto_scale)
+        self.phase = phase
+        self.scaling = PhaseScaling(sx, dx, su, du, sp_, dp, time_scale, time_shift)
 
         x_hat = ca.MX.sym(f"{phase.name}_x", nx * n_pts)
         u_hat = ca.MX.sym(f"{phase.name}_u", nu * n_nodes)
@@ -280,6 +338,7 @@ class _PhaseBuilder:
         g: list[ca.MX] = [derivative - ca.vec(rhs)]
         self.linear: list[ca.MX | None] = [derivative]
         self.nonlinear: list[ca.MX | None] = [-ca.vec(rhs)]
+        self.boundary: list[ca.MX | None] = [None]
         lbg: list[np.ndarray] = [np.zeros(nx * n_nodes)]
         ubg: list[np.ndarray] = [np.zeros(nx * n_nodes)]
         cursor = g_offset
@@ -297,6 +356,7 @@ class _PhaseBuilder:
             g.append(span - ca.vec(increments))
             self.linear.append(span)
             self.nonlinear.append(-ca.vec(increments))
+            self.boundary.append(None)
             lbg.append(np.zeros(nx * mesh.n_intervals))
             ubg.append(np.zeros(nx * mesh.n_intervals))
             quad_slice = slice(cursor, cursor + nx * mesh.n_intervals)
@@ -309,6 +369,7 @@ class _PhaseBuilder:
             g.append(ca.vec(cc))
             self.linear.append(g[-1])
             self.nonlinear.append(None)
+            self.boundary.append(None)
             lbg.append(np.zeros(n_cc))
             ubg.append(np.zeros(n_cc))
             cc_slice = slice(cursor, cursor + n_cc)
@@ -320,6 +381,7 @@ class _PhaseBuilder:
             g.append(ca.vec(path))
             self.linear.append(None)
             self.nonlinear.append(g[-1])
+            self.boundary.append(None)
             lbg.append(np.tile(f.path_bounds[0], n_nodes))
             ubg.append(np.tile(f.path_bounds[1], n_nodes))
             cursor += n_path * n_nodes
@@ -329,6 +391,7 @@ class _PhaseBuilder:
             g.append(duration)
             self.linear.append(duration)
             self.nonlinear.append(None)
+            self.boundary.append(None)
             lbg.append(np.zeros(1))
             ubg.append(np.full(1, np.inf))
             order_slice = slice(cursor, cursor + 1)
@@ -342,6 +405,7 @@ class _PhaseBuilder:
             g.append(events)
             self.linear.append(None)
             self.nonlinear.append(events)
+            self.boundary.append(events)
             lbg.append(f.event_bounds[0])
             ubg.append(f.event_bounds[1])
             cursor += n_events
@@ -353,6 +417,9 @@ class _PhaseBuilder:
         )
         self.integrals = integrals
         self.objective = mayer + (ca.sum1(integrals) if n_int else 0)
+        self.mayer = mayer
+        self.column_weights = column_weights.ravel()
+        self.n_path = n_path
         self.g, self.lbg, self.ubg, self.g_end = g, lbg, ubg, cursor
         self.ends = (t0, x0, tf, xf)
 
@@ -414,6 +481,54 @@ class _PhaseBuilder:
             time_order=order_slice,
             events=event_slice,
         )
+
+    def nodes(
+        self,
+        disc: Discretisation,
+        n_constraints: int,
+        objective_scale: float,
+        functions: NodeFunctions,
+    ) -> PhaseNodes:
+        """This phase's part of the assembled derivatives (see :mod:`.derivatives`)."""
+        lay = self.layout
+        nx, nu, npar = lay.n_states, lay.n_controls, lay.n_parameters
+        n_nodes = disc.node_s.size
+        n_out = functions.n_outputs
+        z0 = lay.states.start
+        index = np.full((n_nodes, functions.n_local), -1, dtype=np.int64)
+        index[:, :nx] = z0 + disc.node_state_points[:, None] * nx + np.arange(nx)
+        node_u = np.arange(n_nodes)[:, None] * nu
+        index[:, nx : nx + nu] = lay.controls.start + node_u + np.arange(nu)
+        if lay.t0 is not None:
+            index[:, nx + nu] = lay.t0
+        if lay.tf is not None:
+            index[:, nx + nu + 1] = lay.tf
+        index[:, nx + nu + 2 :] = lay.parameters.start + np.arange(npar)
+        node = np.arange(n_nodes)
+        rows, cols, vals = [], [], []
+        # Defects: row (j, i) = -h_j * r_j[i].
+        state = np.arange(nx)
+        rows.append((lay.defects.start + node[:, None] * nx + state).ravel())
+        cols.append((node[:, None] * n_out + state).ravel())
+        vals.append(np.repeat(-disc.node_half_width, nx))
+        if lay.scheme == "gauss":
+            q = disc.quadrature.tocoo()  # (interval k, node j, w_j h_j)
+            rows.append((lay.quadrature.start + q.row[:, None] * nx + state).ravel())
+            cols.append((q.col[:, None] * n_out + state).ravel())
+            vals.append(np.repeat(-np.asarray(q.data, dtype=float), nx))
+        if self.n_path:
+            path = np.arange(self.n_path)
+            rows.append((lay.path.start + node[:, None] * self.n_path + path).ravel())
+            cols.append((node[:, None] * n_out + nx + path).ravel())
+            vals.append(np.ones(n_nodes * self.n_path))
+        coefficients = sp.csc_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(n_constraints, n_nodes * n_out),
+        )
+        objective = np.zeros((n_nodes, n_out))
+        objective[:, nx + self.n_path :] = (self.column_weights * objective_scale)[:, None]
+        constants = scaling_constants(self.phase, self.scaling)
+        return PhaseNodes(functions, constants, disc.node_s, index, coefficients, objective.ravel())
 
 
 def _affine(hat: ca.MX, scale: np.ndarray, shift: np.ndarray) -> ca.MX:

@@ -1,0 +1,535 @@
+"""Exact NLP derivatives assembled from per-node derivative Functions.
+
+Every nonlinear constraint and objective term of a collocation NLP, except the few boundary
+ones, is a constant linear combination of *node outputs*
+
+    r_j = [f(t_j, x_j, u_j, p) (tf - t0) / s_x, c(t_j, x_j, u_j, p), L(t_j, x_j, u_j, p) (tf - t0)]
+
+(dynamics divided by the state scale, path constraints, integrands), each a function of the
+node's own *local variables* ``v_j = [x_j, u_j, t0, tf, p]`` (scaled). So
+
+    dg/dz = A + C blkdiag(dr_j/dv_j) P        (A: constant Jacobian of the linear part)
+    d2/dz2 (lam_f f + lam_g' g) = P' blkdiag(d2/dv_j2 (m_j' r_j)) P,   m = C' lam_g + lam_f c_f
+
+with ``C`` the constant coefficients and ``P`` the selection of each node's variables. The
+per-node Jacobian and Hessian are small SX Functions built **once per phase** (independent of
+the mesh) and mapped over the nodes; a mesh only brings the numeric index arrays that scatter
+their nonzeros into the NLP's sparse matrices (one sparse matrix-vector product each).
+
+Why: left to itself CasADi differentiates the mapped MX graph of the whole NLP on every mesh;
+its Hessian goes through mapped forward-over-reverse derivatives, measured at about 2x the cost
+of a per-node SX Hessian for the 7-joint satellite arm, and the derivative graphs are rebuilt for
+every mesh of a refinement (see ``benchmarks/derivatives.py``). The boundary terms (Mayer,
+events, linkages) depend on a handful of variables and are left to CasADi.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import warnings
+import weakref
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
+from freefloat.problem import Phase
+from freefloat.transcription import jit as _jit
+
+DERIVATIVE_METHODS = ("nodes", "graph")
+"""Values of :attr:`Derivatives.method`."""
+
+JIT_AUTO_INSTRUCTIONS = 100_000
+"""``jit="auto"`` compiles a phase's node Functions from this many SX instructions (Jacobian
+plus Hessian) up, or whenever they are already in the cache. Below it the one-off compile is not
+repaid: the seed two-link arm's node Functions have 13k instructions and a whole hp solve
+takes 0.2 s; the 7-joint satellite arm's have 356k (compile about 45 s, then each node
+derivative evaluation 4-14x faster; see ``benchmarks/derivatives.py``)."""
+
+
+@dataclass(frozen=True)
+class Derivatives:
+    """How the exact first and second derivatives of the NLP are computed.
+
+    Parameters
+    ----------
+    method : {"nodes", "graph"}
+        ``"nodes"`` (default): per-node SX Jacobian and Hessian Functions, built once per
+        phase, mapped over the nodes and scattered into the NLP's sparse matrices. ``"graph"``:
+        CasADi differentiates the whole NLP graph on each mesh (slower; kept as the oracle).
+    jit : bool or "auto"
+        Compile the node Functions to C with the system compiler (``method="nodes"`` only);
+        libraries are cached on disk (:mod:`freefloat.transcription.jit`). ``"auto"``: when
+        the Functions are large (:data:`JIT_AUTO_INSTRUCTIONS`) or already compiled, falling
+        back to CasADi's virtual machine with a warning if compiling fails.
+    threads : int
+        Threads evaluating the nodes (1: serial). Measured on 2 cores: 1.8x on the 7-joint
+        Hessian. Leave 1 in a sweep whose workers already use every core.
+    flags : tuple of str
+        Compiler flags (default :data:`freefloat.transcription.jit.DEFAULT_FLAGS`).
+    cache_dir : str or path, optional
+        Cache of compiled libraries (default: ``$FREEFLOAT_CACHE_DIR`` or
+        ``~/.cache/freefloat/jit``).
+    """
+
+    method: str = "nodes"
+    jit: bool | str = False
+    threads: int = 1
+    flags: tuple[str, ...] = _jit.DEFAULT_FLAGS
+    cache_dir: str | os.PathLike[str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.method not in DERIVATIVE_METHODS:
+            raise ProblemDefinitionError(
+                describe(
+                    "derivatives: method",
+                    f"one of {', '.join(map(repr, DERIVATIVE_METHODS))}",
+                    repr(self.method),
+                    "use 'nodes' (the default) or 'graph'.",
+                )
+            )
+        if not (isinstance(self.jit, bool) or self.jit == "auto"):
+            raise ProblemDefinitionError(
+                describe("derivatives: jit", "True, False or 'auto'", repr(self.jit), None)
+            )
+        if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1:
+            raise ProblemDefinitionError(
+                describe("derivatives: threads", "an int >= 1", repr(self.threads), "e.g. 2.")
+            )
+        flags = tuple(self.flags) if not isinstance(self.flags, str) else (self.flags,)
+        if not all(isinstance(f, str) for f in flags):
+            raise ProblemDefinitionError(
+                describe("derivatives: flags", "compiler flags as strings", repr(self.flags))
+            )
+        object.__setattr__(self, "flags", flags)
+
+
+def as_derivatives(value: Derivatives | str | None) -> Derivatives:
+    """``None`` -> the default, a method name -> ``Derivatives(method=name)``."""
+    if value is None:
+        return Derivatives()
+    if isinstance(value, Derivatives):
+        return value
+    if isinstance(value, str):
+        return Derivatives(method=value)
+    raise ProblemDefinitionError(
+        describe(
+            "derivatives",
+            "a freefloat.Derivatives, 'nodes' or 'graph'",
+            repr(value),
+            "e.g. derivatives=ff.Derivatives(jit='auto').",
+        )
+    )
+
+
+@dataclass(frozen=True)
+class NodeFunctions:
+    """Per-node derivative Functions of one phase.
+
+    They depend on the phase's functions and on which of ``t0`` / ``tf`` are free, not on the
+    mesh nor on the scaling (passed as the input ``c``), so one compiled copy serves every mesh
+    and every set of bounds (see :mod:`freefloat.transcription.jit`).
+
+    Attributes
+    ----------
+    n_local : int
+        Local variables per node: ``nx + nu + 2 + np`` (``t0`` and ``tf`` always present; their
+        derivatives are zero when the time is fixed).
+    n_outputs : int
+        Node outputs ``r_j``: ``nx + n_path + n_integrals``.
+    n_constants : int
+        Length of ``c``: see :func:`scaling_constants`.
+    jacobian : casadi.Function
+        ``(v[n_local], s, c) -> nonzeros of dr/dv``, column-major.
+    jacobian_rows, jacobian_cols : ndarray of int
+        Output and local-variable index of each Jacobian nonzero.
+    gradient : casadi.Function
+        ``(v, s, c, m[n_outputs]) -> d(m' r)/dv``: with ``m`` the objective's coefficients,
+        the node's part of the objective gradient (reverse mode, only through the integrands).
+    hessian : casadi.Function
+        ``(v, s, c, m[n_outputs]) -> nonzeros of triu(d2(m' r)/dv2)``, column-major.
+    hessian_rows, hessian_cols : ndarray of int
+        Local-variable indices of each Hessian nonzero (``row <= col``).
+    """
+
+    n_local: int
+    n_outputs: int
+    n_constants: int
+    jacobian: ca.Function
+    jacobian_rows: np.ndarray
+    jacobian_cols: np.ndarray
+    gradient: ca.Function
+    hessian: ca.Function
+    hessian_rows: np.ndarray
+    hessian_cols: np.ndarray
+
+
+@dataclass(frozen=True)
+class PhaseScaling:
+    """The affine maps from scaled to physical variables of one phase."""
+
+    state_scale: np.ndarray
+    state_shift: np.ndarray
+    control_scale: np.ndarray
+    control_shift: np.ndarray
+    parameter_scale: np.ndarray
+    parameter_shift: np.ndarray
+    time_scale: float
+    time_shift: float
+
+
+def scaling_constants(phase: Phase, scaling: PhaseScaling) -> np.ndarray:
+    """The input ``c`` of the node Functions: scales, shifts, time scaling and fixed times."""
+    return np.concatenate(
+        [
+            scaling.state_scale,
+            scaling.state_shift,
+            scaling.control_scale,
+            scaling.control_shift,
+            scaling.parameter_scale,
+            scaling.parameter_shift,
+            [scaling.time_scale, scaling.time_shift, phase.t0[0], phase.tf[0]],
+        ]
+    ).astype(float)
+
+
+_CACHE: weakref.WeakKeyDictionary[Phase, NodeFunctions] = weakref.WeakKeyDictionary()
+
+
+def node_functions(phase: Phase) -> NodeFunctions:
+    """The :class:`NodeFunctions` of ``phase``, built on first use and cached with the phase."""
+    if phase not in _CACHE:
+        _CACHE[phase] = _build_node_functions(phase)
+    return _CACHE[phase]
+
+
+_COMPILED: weakref.WeakKeyDictionary[Phase, dict[tuple, NodeFunctions]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
+    """The node Functions a solve evaluates: compiled copies when ``options.jit`` says so."""
+    functions = node_functions(phase)
+    if options.jit is False:
+        return functions
+    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    compiled = _COMPILED.setdefault(phase, {})
+    if key in compiled:
+        return compiled[key]
+    pair = [functions.jacobian, functions.gradient, functions.hessian]
+    if options.jit == "auto":
+        size = sum(f.n_instructions() for f in pair)
+        if size < JIT_AUTO_INSTRUCTIONS and not _jit.is_cached(
+            pair, options.flags, options.cache_dir
+        ):
+            return functions
+    try:
+        jacobian, gradient, hessian = _jit.compile_functions(
+            pair, flags=options.flags, directory=options.cache_dir
+        )
+    except SolverError as error:
+        if options.jit is True:
+            raise
+        warnings.warn(
+            f"jit='auto': using CasADi's virtual machine; {error}", RuntimeWarning, stacklevel=2
+        )
+        return functions
+    compiled[key] = dataclasses.replace(
+        functions, jacobian=jacobian, gradient=gradient, hessian=hessian
+    )
+    return compiled[key]
+
+
+def _build_node_functions(phase: Phase) -> NodeFunctions:
+    nx, nu, npar = phase.n_states, phase.n_controls, phase.n_parameters
+    n_local = nx + nu + 2 + npar
+    v = ca.SX.sym("v", n_local)
+    s = ca.SX.sym("s")
+    n_constants = 2 * (nx + nu + npar) + 4
+    c = ca.SX.sym("c", n_constants)
+    x_hat, u_hat = v[:nx], v[nx : nx + nu]
+    t0_hat, tf_hat, p_hat = v[nx + nu], v[nx + nu + 1], v[nx + nu + 2 :]
+    sx, dx = c[:nx], c[nx : 2 * nx]
+    su, du = c[2 * nx : 2 * nx + nu], c[2 * nx + nu : 2 * (nx + nu)]
+    at = 2 * (nx + nu)
+    sp_, dp = c[at : at + npar], c[at + npar : at + 2 * npar]
+    time_scale, time_shift, t0_fixed, tf_fixed = (c[n_constants - 4 + i] for i in range(4))
+    x = x_hat * sx + dx
+    u = u_hat * su + du
+    p = p_hat * sp_ + dp
+    t0 = t0_hat * time_scale + time_shift if phase.free_t0 else t0_fixed
+    tf = tf_hat * time_scale + time_shift if phase.free_tf else tf_fixed
+    duration = tf - t0
+    xdot, path, integrands = phase.functions.continuous(t0 + duration * s, x, u, p)
+    r = ca.vertcat(xdot * duration / sx, path, integrands * duration)
+    m = ca.SX.sym("m", r.numel())
+
+    jacobian = ca.jacobian(r, v)
+    gradient = ca.gradient(ca.dot(m, r), v)
+    hessian = ca.triu(ca.hessian(ca.dot(m, r), v)[0])
+    j_rows, j_cols = _pattern(jacobian)
+    h_rows, h_cols = _pattern(hessian)
+    name = f"{phase.name}_node"
+    return NodeFunctions(
+        n_local=n_local,
+        n_outputs=int(r.numel()),
+        n_constants=n_constants,
+        jacobian=ca.Function(
+            f"{name}_jac", [v, s, c], [_nonzeros(jacobian)], ["v", "s", "c"], ["nz"]
+        ),
+        jacobian_rows=j_rows,
+        jacobian_cols=j_cols,
+        gradient=ca.Function(f"{name}_grad", [v, s, c, m], [gradient], ["v", "s", "c", "m"], ["g"]),
+        hessian=ca.Function(
+            f"{name}_hess", [v, s, c, m], [_nonzeros(hessian)], ["v", "s", "c", "m"], ["nz"]
+        ),
+        hessian_rows=h_rows,
+        hessian_cols=h_cols,
+    )
+
+
+def _pattern(matrix: ca.SX) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of each structural nonzero, in CasADi's (column-major) order."""
+    sparsity = matrix.sparsity()
+    return (
+        np.asarray(sparsity.row(), dtype=np.int64),
+        np.asarray(sparsity.get_col(), dtype=np.int64),
+    )
+
+
+def _nonzeros(matrix: ca.SX) -> ca.SX:
+    """The structural nonzeros of ``matrix`` as a dense column, in column-major order."""
+    return ca.sparsity_cast(matrix, ca.Sparsity.dense(matrix.nnz(), 1))
+
+
+@dataclass
+class PhaseNodes:
+    """What one phase on one mesh contributes to the assembled derivatives.
+
+    Attributes
+    ----------
+    functions : NodeFunctions
+        The Functions to evaluate (possibly compiled copies).
+    constants : ndarray
+        The input ``c`` (:func:`scaling_constants`).
+    node_s : ndarray
+        Normalised time of each node.
+    local_index : ndarray of int, shape (n_nodes, n_local)
+        Index in ``z`` of each node's local variables; -1 for a fixed ``t0`` / ``tf``.
+    coefficients : scipy.sparse matrix, shape (n_constraints, n_nodes * n_outputs)
+        ``g_nonlinear = coefficients @ vec(r)`` for the rows made of node outputs.
+    objective : ndarray, shape (n_nodes * n_outputs,)
+        The objective's coefficients of ``vec(r)``.
+    """
+
+    functions: NodeFunctions
+    constants: np.ndarray
+    node_s: np.ndarray
+    local_index: np.ndarray
+    coefficients: sp.csc_matrix
+    objective: np.ndarray
+
+
+def assemble(
+    z: ca.MX,
+    f: ca.MX,
+    g: ca.MX,
+    phases: list[PhaseNodes],
+    linear_jacobian: ca.DM,
+    f_rest: ca.MX,
+    g_rest: ca.MX | None,
+    threads: int = 1,
+) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """``grad_f``, ``jac_g`` and ``hess_lag`` (nlpsol's signatures), assembled from the nodes.
+
+    Parameters
+    ----------
+    z : casadi.MX
+        The NLP's decision symbol.
+    f, g : casadi.MX
+        The objective and the constraints (``grad_f`` and ``jac_g`` return them with their
+        derivatives, as nlpsol expects).
+    phases : list of PhaseNodes
+    linear_jacobian : casadi.DM
+        Constant Jacobian of the linear part of ``g``.
+    f_rest : casadi.MX
+        The objective terms not made of node outputs (Mayer terms).
+    g_rest : casadi.MX, optional
+        The constraint rows not made of node outputs (events, linkages), zero elsewhere.
+    threads : int
+        Threads evaluating the nodes (CasADi's ``map`` with ``"thread"``); 1: serial.
+    """
+    n_z = int(z.numel())
+    n_g = int(linear_jacobian.size1())
+    z_padded = ca.vertcat(z, ca.MX.zeros(1, 1))  # index n_z: the placeholder of fixed times
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", n_g)
+
+    jac_blocks, hess_blocks, grad_blocks = [], [], []
+    grad_index: list[np.ndarray] = []
+    jac_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    hess_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    j_source = h_source = 0
+    for ph in phases:
+        fn, n_nodes = ph.functions, ph.node_s.size
+        index = np.where(ph.local_index < 0, n_z, ph.local_index)
+        local = ca.reshape(z_padded[index.ravel().tolist()], fn.n_local, n_nodes)
+        s = ca.DM(ph.node_s).T
+        c = ca.DM(ph.constants)
+        jac_blocks.append(ca.vec(_map(fn.jacobian, n_nodes, threads)(local, s, c)))
+        multipliers = ca.mtimes(ca.DM(_dm_sparse(ph.coefficients.T)), lam_g) + lam_f * ca.DM(
+            ph.objective
+        )
+        m = ca.reshape(multipliers, fn.n_outputs, n_nodes)
+        hess_blocks.append(ca.vec(_map(fn.hessian, n_nodes, threads)(local, s, c, m)))
+        if np.any(ph.objective):
+            weights = ca.DM(ph.objective.reshape(n_nodes, fn.n_outputs).T)
+            grad_blocks.append(ca.vec(_map(fn.gradient, n_nodes, threads)(local, s, c, weights)))
+            grad_index.append(ph.local_index.ravel())
+        jac_parts.append(_jacobian_triplets(ph, j_source))
+        hess_parts.append(_hessian_triplets(ph, h_source))
+        j_source += n_nodes * fn.jacobian_rows.size
+        h_source += n_nodes * fn.hessian_rows.size
+
+    a = sp.csc_matrix(_scipy_sparse(linear_jacobian))
+    a_coo = a.tocoo()
+    rows = np.concatenate([a_coo.row] + [p[0] for p in jac_parts]).astype(np.int64)
+    cols = np.concatenate([a_coo.col] + [p[1] for p in jac_parts]).astype(np.int64)
+    n_a = a_coo.nnz
+    sparsity, position = _csc_positions(rows, cols, n_g, n_z)
+    constant = np.bincount(position[:n_a], weights=a_coo.data, minlength=sparsity.nnz())
+    coefficient = np.concatenate([p[2] for p in jac_parts]) if jac_parts else np.zeros(0)
+    source = np.concatenate([p[3] for p in jac_parts]) if jac_parts else np.zeros(0, np.int64)
+    scatter = sp.csc_matrix(
+        (coefficient, (position[n_a:], source)), shape=(sparsity.nnz(), j_source)
+    )
+    values = ca.mtimes(_dm_sparse(scatter), ca.vertcat(*jac_blocks)) + ca.DM(constant)
+    jacobian = ca.sparsity_cast(values, sparsity)
+    if g_rest is not None:
+        jacobian = jacobian + ca.jacobian(g_rest, z)
+
+    h_rows = np.concatenate([p[0] for p in hess_parts]).astype(np.int64)
+    h_cols = np.concatenate([p[1] for p in hess_parts]).astype(np.int64)
+    h_source_index = np.concatenate([p[2] for p in hess_parts]).astype(np.int64)
+    h_sparsity, h_position = _csc_positions(h_rows, h_cols, n_z, n_z)
+    h_scatter = sp.csc_matrix(
+        (np.ones(h_position.size), (h_position, h_source_index)),
+        shape=(h_sparsity.nnz(), h_source),
+    )
+    h_values = ca.mtimes(_dm_sparse(h_scatter), ca.vertcat(*hess_blocks))
+    hessian = ca.sparsity_cast(h_values, h_sparsity)
+    rest = lam_f * f_rest + (ca.dot(lam_g, g_rest) if g_rest is not None else 0)
+    if ca.depends_on(rest, z):
+        hessian = hessian + ca.triu(ca.hessian(rest, z)[0])
+
+    gradient = ca.gradient(f_rest, z) if ca.depends_on(f_rest, z) else ca.MX.zeros(n_z, 1)
+    if grad_blocks:
+        target = np.concatenate(grad_index)
+        keep = target >= 0
+        gather = sp.csc_matrix(
+            (np.ones(int(keep.sum())), (target[keep], np.flatnonzero(keep))),
+            shape=(n_z, target.size),
+        )
+        gradient = gradient + ca.mtimes(_dm_sparse(gather), ca.vertcat(*grad_blocks))
+
+    p = ca.MX.sym("p", 0, 1)
+    grad_f = ca.Function(
+        "nlp_grad_f", [z, p], [f, ca.densify(gradient)], ["x", "p"], ["f", "grad_f_x"]
+    )
+    jac_g = ca.Function("nlp_jac_g", [z, p], [g, jacobian], ["x", "p"], ["g", "jac_g_x"])
+    hess_lag = ca.Function(
+        "nlp_hess_l",
+        [z, p, lam_f, lam_g],
+        [hessian],
+        ["x", "p", "lam_f", "lam_g"],
+        ["triu_hess_gamma_x_x"],
+    )
+    return grad_f, jac_g, hess_lag
+
+
+def _map(function: ca.Function, n: int, threads: int) -> ca.Function:
+    """``function`` over ``n`` nodes; constant inputs (``c``) are broadcast by CasADi's map."""
+    if threads > 1 and n > 1:
+        return function.map(n, "thread", min(threads, n))
+    return function.map(n)
+
+
+def _jacobian_triplets(
+    ph: PhaseNodes, source_offset: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(row, column, coefficient, source) of every node-Jacobian contribution to ``dg/dz``."""
+    fn, n_nodes = ph.functions, ph.node_s.size
+    nnz = fn.jacobian_rows.size
+    node = np.repeat(np.arange(n_nodes), nnz)
+    k = np.tile(np.arange(nnz), n_nodes)
+    column_of_c = node * fn.n_outputs + fn.jacobian_rows[k]
+    z_col = ph.local_index[node, fn.jacobian_cols[k]]
+    keep = z_col >= 0
+    column_of_c, z_col, source = column_of_c[keep], z_col[keep], (node * nnz + k)[keep]
+    c = ph.coefficients
+    counts = np.diff(c.indptr)[column_of_c]
+    repeat = np.repeat(np.arange(column_of_c.size), counts)
+    first = np.repeat(c.indptr[column_of_c] - np.cumsum(counts) + counts, counts)
+    entries = first + np.arange(repeat.size)
+    return (
+        c.indices[entries].astype(np.int64),
+        z_col[repeat],
+        c.data[entries],
+        source[repeat] + source_offset,
+    )
+
+
+def _hessian_triplets(
+    ph: PhaseNodes, source_offset: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(row <= column, source) of every node-Hessian contribution to the upper triangle."""
+    fn, n_nodes = ph.functions, ph.node_s.size
+    nnz = fn.hessian_rows.size
+    node = np.repeat(np.arange(n_nodes), nnz)
+    k = np.tile(np.arange(nnz), n_nodes)
+    a = ph.local_index[node, fn.hessian_rows[k]]
+    b = ph.local_index[node, fn.hessian_cols[k]]
+    keep = (a >= 0) & (b >= 0)
+    a, b, source = a[keep], b[keep], (node * nnz + k)[keep]
+    return np.minimum(a, b), np.maximum(a, b), source + source_offset
+
+
+def _csc_positions(
+    rows: np.ndarray, cols: np.ndarray, n_rows: int, n_cols: int
+) -> tuple[ca.Sparsity, np.ndarray]:
+    """The sparsity made of ``(rows, cols)`` and each pair's position among its nonzeros."""
+    key = cols * n_rows + rows
+    unique, position = np.unique(key, return_inverse=True)
+    u_cols, u_rows = unique // n_rows, unique % n_rows
+    colind = np.searchsorted(u_cols, np.arange(n_cols + 1))
+    sparsity = ca.Sparsity(n_rows, n_cols, colind.tolist(), u_rows.tolist())
+    return sparsity, position.ravel()
+
+
+def _scipy_sparse(matrix: ca.DM) -> sp.csc_matrix:
+    sparsity = matrix.sparsity()
+    return sp.csc_matrix(
+        (
+            np.asarray(matrix.nonzeros(), dtype=float),
+            np.asarray(sparsity.row(), dtype=np.int64),
+            np.asarray(sparsity.colind(), dtype=np.int64),
+        ),
+        shape=(matrix.size1(), matrix.size2()),
+    )
+
+
+def _dm_sparse(matrix: sp.spmatrix | sp.sparray) -> ca.DM:
+    m = sp.csc_matrix(matrix)
+    m.sum_duplicates()
+    m.sort_indices()
+    sparsity = ca.Sparsity(
+        int(m.shape[0]),  # type: ignore[index]
+        int(m.shape[1]),  # type: ignore[index]
+        np.asarray(m.indptr).tolist(),
+        np.asarray(m.indices).tolist(),
+    )
+    return ca.DM(sparsity, np.asarray(m.data, dtype=float).tolist())
