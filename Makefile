@@ -35,8 +35,9 @@ bench: install
 	$(BIN)/python benchmarks/refinement.py
 	$(BIN)/python benchmarks/seed_reproduction.py
 	$(BIN)/python benchmarks/dynamics.py
+	$(BIN)/python benchmarks/derivatives.py
 	$(BIN)/python benchmarks/peers.py
-	$(BIN)/python benchmarks/scale.py --quick --timeout 60
+	$(BIN)/python benchmarks/scale.py --timeout 300
 
 # The long fuzzing profile: 20,000 hypothesis examples per fuzz test (make test runs 1,400).
 fuzz: install

@@ -16,11 +16,14 @@ arm; and the one-off compile time (into an empty cache) with the SX instruction 
 
 **Part 2, end to end.** Whole solves with refinement (the configs of ``examples/``), wall time
 from ``freefloat.solve`` including the transcription of every mesh: the seed FFSM at 1e-6
-(hp-adaptive, median of 5, alternated) and the 7-DOF reach at 1e-5 (ph-adaptive, once each):
+(hp-adaptive, median of 5, alternated) and the 7-DOF reach at 1e-4 (ph-adaptive, once each):
 ``graph``, ``nodes``, ``nodes+jit`` with a cold cache (compile included) and with the warm
 cache, and ``nodes+jit`` with 2 threads.
 
-Run: ``.venv/bin/python benchmarks/derivatives.py [--quick]``; writes
+The 14-joint arm's compile (about 4 minutes of gcc at ``-O1``) is left out of part 1 unless
+``--dual-arm-jit``.
+
+Run: ``.venv/bin/python benchmarks/derivatives.py [--quick] [--dual-arm-jit]``; writes
 ``benchmarks/results/derivatives.md`` and ``.json``.
 """
 
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import shutil
 import statistics
 import sys
 import tempfile
@@ -45,6 +49,9 @@ from freefloat.transcription.derivatives import node_functions
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).resolve().parent / "results"
+JIT_CACHE = Path(__file__).resolve().parent / ".cache" / "jit"
+"""Emptied, then filled by part 1 (its compile times are cold); ``scale.py`` reuses it."""
+E2E_TOLERANCE = {"seed_two_link.toml": 1e-6, "satellite_iiwa14_reach.toml": 1e-4}
 ROBOTS = {
     "seed two-link (2 joints)": "seed_two_link.toml",
     "satellite iiwa14 (7 joints)": "satellite_iiwa14_reach.toml",
@@ -57,7 +64,7 @@ def _problem(config_name: str):
     return config, build_task(config, build_robot(config)).problem()
 
 
-def per_node(cache: Path, iterations: int) -> list[dict[str, Any]]:
+def per_node(cache: Path, iterations: int, dual_arm_jit: bool) -> list[dict[str, Any]]:
     """Part 1: derivative cost per node, and compile time, for each robot."""
     rows = []
     mesh = ff.Mesh.uniform(8, 6)
@@ -75,6 +82,8 @@ def per_node(cache: Path, iterations: int) -> list[dict[str, Any]]:
             "nodes+jit": ff.Derivatives(jit=True, cache_dir=cache),
             "nodes+jit, 2 threads": ff.Derivatives(jit=True, threads=2, cache_dir=cache),
         }
+        if "14 joints" in label and not dual_arm_jit:
+            variants = {k: v for k, v in variants.items() if "jit" not in k}
         for name, options in variants.items():
             start = time.perf_counter()
             transcription = transcribe(problem, mesh, derivatives=options)
@@ -111,9 +120,10 @@ def per_node(cache: Path, iterations: int) -> list[dict[str, Any]]:
 def end_to_end(cache_root: Path, repeats: int, quick: bool) -> list[dict[str, Any]]:
     """Part 2: whole refinement solves, each variant from the same config."""
     rows = []
-    cases = [("seed_two_link.toml", 1e-6, repeats)]
+    cases = [("seed_two_link.toml", E2E_TOLERANCE["seed_two_link.toml"], repeats)]
     if not quick:
-        cases.append(("satellite_iiwa14_reach.toml", 1e-5, 1))
+        name = "satellite_iiwa14_reach.toml"
+        cases.append((name, E2E_TOLERANCE[name], 1))
     for config_name, tolerance, n in cases:
         config = load_config(ROOT / "examples" / config_name)
         config = config.with_method(None, tolerance)
@@ -176,16 +186,22 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="seed FFSM only in part 2")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--iterations", type=int, default=20, help="IPOPT cap in part 1")
+    parser.add_argument(
+        "--dual-arm-jit",
+        action="store_true",
+        help="also compile the 14-joint node Functions (about 4 minutes of gcc)",
+    )
     args = parser.parse_args()
+    shutil.rmtree(JIT_CACHE, ignore_errors=True)
+    part1 = per_node(JIT_CACHE, args.iterations, args.dual_arm_jit)
     with tempfile.TemporaryDirectory(prefix="freefloat-bench-jit-") as tmp:
-        part1 = per_node(Path(tmp) / "part1", args.iterations)
         part2 = end_to_end(Path(tmp), args.repeats, args.quick)
     machine = f"{platform.machine()}, Python {platform.python_version()}"
     lines = [
         "# NLP derivatives: graph vs assembled nodes vs compiled nodes",
         "",
         f"Machine: {machine}, shared; every number of a table comes from the same run of "
-        "`benchmarks/derivatives.py`.",
+        f"`benchmarks/derivatives.py{' --dual-arm-jit' if args.dual_arm_jit else ''}`.",
         "",
         "## Part 1: cost per node (mesh of 8 intervals of degree 6, IPOPT capped at "
         f"{args.iterations} iterations)",

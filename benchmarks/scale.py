@@ -2,7 +2,8 @@
 
 **(a) points.**
 Fixed meshes (no refinement) of hyper-sensitive (t_f = 10,000, degree 10) and of the 7-DOF
-FFSM (``examples/satellite_iiwa14_reach.toml``, degree 6), from 50 to 20,000 collocation points.
+FFSM (``examples/satellite_iiwa14_reach.toml``, degree 6, node derivatives compiled to C), from
+50 to 20,000 collocation points.
 Every size is solved in a fresh process (``--worker``), which reports its peak resident memory;
 IPOPT is capped at ``--max-iter`` iterations because the quantity studied is the time *per*
 iteration, not the number of iterations. The log-log slope of IPOPT time per iteration against
@@ -43,6 +44,24 @@ SIZES = {
 }
 DEGREES = {"hyper_sensitive_10000": 10, "iiwa14_reach": 6}
 CHAINS = (2, 3, 4, 6, 8, 10, 12, 14)
+JIT_CACHE = HERE / ".cache" / "jit"
+"""Compiled node derivatives of the 7-DOF FFSM (shared with ``benchmarks/derivatives.py``)."""
+
+
+def warm_jit_cache() -> float:
+    """Compile the 7-DOF FFSM's node derivatives before timing (seconds; 0 when cached)."""
+    import freefloat as ff
+    from freefloat.io.build import build_robot, build_task
+    from freefloat.io.config import load_config
+    from freefloat.transcription.derivatives import evaluated_functions
+
+    config = load_config(ROOT / "examples" / "satellite_iiwa14_reach.toml")
+    phase = build_task(config, build_robot(config)).problem().phases[0]
+    start = time.perf_counter()
+    evaluated_functions(phase, ff.Derivatives(jit=True, cache_dir=JIT_CACHE))
+    return time.perf_counter() - start
+
+
 SPATIAL = {7: "satellite_iiwa14_reach.toml", 14: "dual_arm_satellite.toml"}
 
 
@@ -178,7 +197,8 @@ def worker(name: str, points: int, max_iter: int) -> dict[str, Any]:
     else:
         problem = ff.problems.get(name).build()
     built = time.perf_counter()
-    result = ff.solve(problem, mesh, ipopt={"max_iter": max_iter})
+    derivatives = ff.Derivatives(jit=True, cache_dir=JIT_CACHE) if name == "iiwa14_reach" else None
+    result = ff.solve(problem, mesh, ipopt={"max_iter": max_iter}, derivatives=derivatives)
     solved = time.perf_counter()
     row = result.history[-1]
     iterations = max(1, row.ipopt_iterations)
@@ -210,7 +230,7 @@ def main() -> int:
     """Run every size in a subprocess, fit the slopes, write table, JSON and plot."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--worker", nargs=2, metavar=("PROBLEM", "POINTS"))
-    parser.add_argument("--max-iter", type=int, default=20)
+    parser.add_argument("--max-iter", type=int, default=10)
     parser.add_argument("--timeout", type=float, default=300.0, help="seconds per size")
     parser.add_argument("--quick", action="store_true", help="sizes up to 2,000 points")
     parser.add_argument("--dof-worker", nargs=2, metavar=("KIND", "JOINTS"))
@@ -226,6 +246,7 @@ def main() -> int:
     from freefloat.io.atomic import write_json, write_text
 
     load_before = os.getloadavg()
+    compile_s = warm_jit_cache() if args.part != "dof" else 0.0
     rows: list[dict[str, Any]] = []
     for name, sizes in SIZES.items() if args.part != "dof" else ():
         for points in sizes:
@@ -276,6 +297,7 @@ def main() -> int:
         "load_before": list(load_before),
         "load_after": list(os.getloadavg()),
         "max_iter": args.max_iter,
+        "jit_compile_s": compile_s,
     }
     dof_rows = dof_study(args) if args.part != "points" else []
     meta["load_after"] = list(os.getloadavg())
@@ -287,7 +309,9 @@ def main() -> int:
         f"Machine: {meta['machine']}; shared (load average {load_before[0]:.2f} before, "
         f"{meta['load_after'][0]:.2f} after). One fresh process per size; IPOPT capped at "
         f"{args.max_iter} iterations (time per iteration is the measure). Hyper-sensitive: "
-        "uniform intervals of degree 10; 7-DOF FFSM (iiwa14 reach): degree 6.",
+        "uniform intervals of degree 10; 7-DOF FFSM (iiwa14 reach): degree 6, node derivatives "
+        f"compiled to C (`Derivatives(jit=True)`; compiled once before timing: {compile_s:.1f} s, "
+        "0 when already cached). Peak RSS is the worker's maximum resident memory.",
         "",
         "| problem | points | variables | NLP build (s) | IPOPT it. | IPOPT s/it. | peak RSS (MB) "
         "| status |",
