@@ -240,3 +240,17 @@ def test_the_same_config_gives_identical_result_files(config, tmp_path, capsys):
     assert a["status"] == "solved" and a["objective"] is not None
     histories = [json.loads((o / "mesh_history.json").read_text(encoding="utf-8")) for o in outs]
     assert _without_times(histories[0]) == _without_times(histories[1])
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
+def test_atomic_files_get_the_permissions_open_would_give(tmp_path, mask):
+    """mkstemp makes files 0600; a results directory must stay readable as the umask allows."""
+    import os
+    import stat
+
+    previous = os.umask(mask)
+    try:
+        path = write_text(tmp_path / "summary.json", "{}")
+    finally:
+        os.umask(previous)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask

@@ -24,6 +24,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        # mkstemp creates the file private (0600); give it the permissions open() would have.
+        os.fchmod(fd, 0o666 & ~_umask())
     except OSError as error:
         raise _unwritable(target, error) from error
     try:
@@ -39,6 +41,13 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
             # A full disk or a read-only folder: our error (exit code 2), not a traceback.
             raise _unwritable(target, error) from error
         raise
+
+
+def _umask() -> int:
+    """The process umask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _unwritable(target: Path, error: OSError) -> ConfigError:
