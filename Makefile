@@ -31,13 +31,15 @@ test: lint unit
 
 # Benchmarks live outside the test suite; each writes benchmarks/results/NAME.md and .json.
 bench: install
+	@date -u +"bench started %H:%M:%S"
 	$(BIN)/python benchmarks/fixed_mesh.py
 	$(BIN)/python benchmarks/refinement.py
 	$(BIN)/python benchmarks/seed_reproduction.py
 	$(BIN)/python benchmarks/dynamics.py
 	$(BIN)/python benchmarks/derivatives.py
 	$(BIN)/python benchmarks/peers.py
-	$(BIN)/python benchmarks/scale.py --timeout 300
+	$(BIN)/python benchmarks/scale.py --timeout 240
+	@date -u +"bench finished %H:%M:%S"
 
 # The long fuzzing profile: 20,000 hypothesis examples per fuzz test (make test runs 1,400).
 fuzz: install

@@ -230,7 +230,7 @@ def main() -> int:
     """Run every size in a subprocess, fit the slopes, write table, JSON and plot."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--worker", nargs=2, metavar=("PROBLEM", "POINTS"))
-    parser.add_argument("--max-iter", type=int, default=10)
+    parser.add_argument("--max-iter", type=int, default=5)
     parser.add_argument("--timeout", type=float, default=300.0, help="seconds per size")
     parser.add_argument("--quick", action="store_true", help="sizes up to 2,000 points")
     parser.add_argument("--dof-worker", nargs=2, metavar=("KIND", "JOINTS"))
