@@ -169,3 +169,20 @@ def test_bad_derivatives_argument_is_named():
         ff.solve(problems.get("garg").build(), derivatives="symbolic")
     with pytest.raises(ff.ProblemDefinitionError, match=r"a freefloat\.Derivatives"):
         ff.solve(problems.get("garg").build(), derivatives=3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_no_controls_parameters_and_time_varying_dynamics_match_graph(scheme):
+    phase = ff.Phase(
+        "p",
+        states=[ff.State("x", initial=1.0), ff.State("v", initial=0.0)],
+        parameters=[ff.Parameter("k", bounds=(0.1, 5.0))],
+        dynamics=lambda t, x, u, p: [x[1], -p[0] * x[0] - 0.1 * x[1] * ca.cos(t)],
+        boundary_constraints=[
+            ff.BoundaryConstraint("end", lambda t0, x0, tf, xf, p: xf[0] * p[0], bounds=0.2)
+        ],
+        t0=0.0,
+        tf=(1.0, 3.0),
+        mayer=lambda t0, x0, tf, xf, p: tf**2 + p[0],
+    )
+    _assert_same_derivatives(ff.Problem(phase), ff.Mesh.uniform(3, 4), scheme)
