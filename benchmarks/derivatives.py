@@ -21,7 +21,10 @@ from ``freefloat.solve`` including the transcription of every mesh: the seed FFS
 cache, and ``nodes+jit`` with 2 threads.
 
 The 14-joint arm's compile (about 4 minutes of gcc at ``-O1``) is left out of part 1 unless
-``--dual-arm-jit``.
+``--dual-arm-jit``, and the 7-DOF reach with ``graph`` derivatives (2.5 to 4 minutes: its
+IPOPT path differs, 725-1406 iterations) out of part 2 unless ``--graph-spatial``; part 1 has
+the graph baseline of every robot, per node, in the same run. Both were measured with the
+flags (results quoted in ``docs/benchmarks.md``), and ``make bench`` stays under 30 minutes.
 
 Run: ``.venv/bin/python benchmarks/derivatives.py [--quick] [--dual-arm-jit]``; writes
 ``benchmarks/results/derivatives.md`` and ``.json``.
@@ -117,7 +120,9 @@ def per_node(cache: Path, iterations: int, dual_arm_jit: bool) -> list[dict[str,
     return rows
 
 
-def end_to_end(cache_root: Path, repeats: int, quick: bool) -> list[dict[str, Any]]:
+def end_to_end(
+    cache_root: Path, repeats: int, quick: bool, graph_spatial: bool
+) -> list[dict[str, Any]]:
     """Part 2: whole refinement solves, each variant from the same config."""
     rows = []
     cases = [("seed_two_link.toml", E2E_TOLERANCE["seed_two_link.toml"], repeats)]
@@ -138,6 +143,8 @@ def end_to_end(cache_root: Path, repeats: int, quick: bool) -> list[dict[str, An
                 jit=True, threads=2, cache_dir=cold
             ),
         }
+        if config_name != "seed_two_link.toml" and not graph_spatial:
+            del variants["graph"]
         times: dict[str, list[float]] = {v: [] for v in variants}
         last: dict[str, Any] = {}
         for repeat in range(n):
@@ -157,7 +164,7 @@ def end_to_end(cache_root: Path, repeats: int, quick: bool) -> list[dict[str, An
                 times[name].append(result.wall_time)
                 last[name] = result
                 print(config_name, name, f"{result.wall_time:.2f} s", result.status, flush=True)
-        base = statistics.median(times["graph"])
+        base = statistics.median(times["graph" if "graph" in times else "nodes"])
         for name in variants:
             result = last[name]
             h = result.history[-1]
@@ -168,7 +175,8 @@ def end_to_end(cache_root: Path, repeats: int, quick: bool) -> list[dict[str, An
                     "variant": name,
                     "runs": len(times[name]),
                     "wall_s": statistics.median(times[name]),
-                    "speedup_vs_graph": base / statistics.median(times[name]),
+                    "speedup": base / statistics.median(times[name]),
+                    "baseline": "graph" if "graph" in times else "nodes",
                     "status": result.status.value,
                     "mesh_iterations": len(result.history),
                     "points": h.n_points,
@@ -191,17 +199,23 @@ def main() -> int:
         action="store_true",
         help="also compile the 14-joint node Functions (about 4 minutes of gcc)",
     )
+    parser.add_argument(
+        "--graph-spatial",
+        action="store_true",
+        help="also solve the 7-DOF reach with graph derivatives in part 2 (2.5-4 minutes)",
+    )
     args = parser.parse_args()
     shutil.rmtree(JIT_CACHE, ignore_errors=True)
     part1 = per_node(JIT_CACHE, args.iterations, args.dual_arm_jit)
     with tempfile.TemporaryDirectory(prefix="freefloat-bench-jit-") as tmp:
-        part2 = end_to_end(Path(tmp), args.repeats, args.quick)
+        part2 = end_to_end(Path(tmp), args.repeats, args.quick, args.graph_spatial)
     machine = f"{platform.machine()}, Python {platform.python_version()}"
     lines = [
         "# NLP derivatives: graph vs assembled nodes vs compiled nodes",
         "",
         f"Machine: {machine}, shared; every number of a table comes from the same run of "
-        f"`benchmarks/derivatives.py{' --dual-arm-jit' if args.dual_arm_jit else ''}`.",
+        f"`benchmarks/derivatives.py{' --dual-arm-jit' if args.dual_arm_jit else ''}"
+        f"{' --graph-spatial' if args.graph_spatial else ''}`.",
         "",
         "## Part 1: cost per node (mesh of 8 intervals of degree 6, IPOPT capped at "
         f"{args.iterations} iterations)",
@@ -233,14 +247,14 @@ def main() -> int:
         "",
         "## Part 2: whole solves with refinement",
         "",
-        "| config | tol | variant | runs | wall (s) | vs graph | status | mesh it. | points "
+        "| config | tol | variant | runs | wall (s) | speed-up | status | mesh it. | points "
         "| max error | J | IPOPT (s) | IPOPT it. |",
         "|---|---:|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in part2:
         lines.append(
             f"| {r['config']} | {r['tolerance']:g} | {r['variant']} | {r['runs']} | "
-            f"{r['wall_s']:.2f} | {r['speedup_vs_graph']:.2f}x | {r['status']} | "
+            f"{r['wall_s']:.2f} | {r['speedup']:.2f}x vs {r['baseline']} | {r['status']} | "
             f"{r['mesh_iterations']} | {r['points']} | {r['max_error']:.1e} | "
             f"{r['objective']:.8f} | {r['ipopt_s']:.2f} | {r['ipopt_iterations']} |"
         )

@@ -98,6 +98,16 @@ def run_once(argv: list[str], timeout: float) -> dict[str, Any]:
     }
 
 
+def _repeatable(run: dict[str, Any]) -> bool:
+    """Whether a run is worth repeating for its time: it solved and met its tolerance.
+
+    A run that stops at the mesh-iteration cap without meeting the tolerance measures the cap,
+    not the tool (freefloat's GPM on the free-flying robot: 30 mesh iterations, 66-74 s each
+    time); it is recorded once, like a failure, for every tool alike.
+    """
+    return bool(run["ok"] and run.get("tolerance_met"))
+
+
 def reference(problem: str) -> float:
     """J* of a case."""
     return SEED_REFERENCE if problem == "seed_two_link" else ff.problems.get(problem).reference
@@ -134,8 +144,8 @@ def main() -> int:
         for repeat in range(args.repeats):
             order = tools[repeat % len(tools) :] + tools[: repeat % len(tools)]  # alternate
             for tool in order:
-                if runs[tool] and not runs[tool][-1]["ok"]:
-                    continue  # a failure or timeout is not retried: record it once
+                if runs[tool] and not _repeatable(runs[tool][-1]):
+                    continue  # a failure, a timeout or a missed tolerance: recorded once
                 out = run_once(command(tool, problem, tolerance, pythons), args.timeout)
                 out["load"] = os.getloadavg()[0]
                 runs[tool].append(out)
