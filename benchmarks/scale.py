@@ -17,7 +17,8 @@ problem and NLP build, IPOPT time and time per iteration, each in a fresh proces
 against the number of joints.
 
 Run: ``.venv/bin/python benchmarks/scale.py [--quick]``; writes ``benchmarks/results/scale.md``,
-``scale.json`` and ``scale.png`` (atomically for the text files).
+``scale.json``, ``scale.png`` (points) and ``scale_dof.png`` (joints); ``--replot`` redraws the
+plots from ``scale.json``.
 """
 
 from __future__ import annotations
@@ -235,7 +236,13 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="sizes up to 2,000 points")
     parser.add_argument("--dof-worker", nargs=2, metavar=("KIND", "JOINTS"))
     parser.add_argument("--part", choices=("points", "dof", "all"), default="all")
+    parser.add_argument("--replot", action="store_true", help="redraw the plots from scale.json")
     args = parser.parse_args()
+    if args.replot:
+        saved = json.loads((RESULTS / "scale.json").read_text(encoding="utf-8"))
+        plot(saved["rows"])
+        plot_dof(saved["dof_rows"])
+        return 0
     if args.worker:
         print("RESULT " + json.dumps(worker(args.worker[0], int(args.worker[1]), args.max_iter)))
         return 0
@@ -335,6 +342,8 @@ def main() -> int:
     lines += dof_lines(dof_rows)
     write_text(RESULTS / "scale.md", "\n".join(lines) + "\n")
     plot(rows)
+    if dof_rows:
+        plot_dof(dof_rows)
     return 0
 
 
@@ -361,6 +370,34 @@ def plot(rows: list[dict[str, Any]]) -> None:
     axes[0].legend()
     fig.tight_layout()
     fig.savefig(RESULTS / "scale.png", dpi=120)
+    plt.close(fig)
+
+
+def plot_dof(rows: list[dict[str, Any]]) -> None:
+    """``results/scale_dof.png``: robot build, NLP build and IPOPT time per iteration vs joints."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    keys = (
+        ("robot_build_s", "robot build (s)"),
+        ("nlp_build_s", "NLP build (s)"),
+        ("ipopt_per_iteration_s", "IPOPT s / iteration"),
+    )
+    for ax, (key, label) in zip(axes, keys, strict=True):
+        for kind, marker in (("planar", "o-"), ("spatial", "s")):
+            ok = [r for r in rows if r.get("kind") == kind and key in r]
+            ax.loglog([r["joints"] for r in ok], [r[key] for r in ok], marker, label=kind)
+        ax.set_xlabel("joints")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend()
+    fig.suptitle("48 collocation points (8 intervals of degree 6)")
+    fig.tight_layout()
+    fig.savefig(RESULTS / "scale_dof.png", dpi=120)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
