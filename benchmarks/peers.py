@@ -119,7 +119,12 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--timeout", type=float, default=150.0, help="seconds per run")
     parser.add_argument("--tools", nargs="*", default=list(TOOLS))
+    parser.add_argument("--table-only", action="store_true", help="rewrite peers.md from .json")
     args = parser.parse_args()
+    if args.table_only:
+        saved = json.loads((RESULTS / "peers.json").read_text(encoding="utf-8"))
+        render_table(saved["meta"], saved["rows"])
+        return 0
     VENVS.mkdir(parents=True, exist_ok=True)
     export = subprocess.run(
         [sys.executable, str(HERE / "peers" / "export_seed.py"), str(SEED_MODEL)]
@@ -209,6 +214,14 @@ def write_results(rows, versions, unavailable, load_before, load_after, args) ->
         "timeout_s": args.timeout,
     }
     write_json(RESULTS / "peers.json", {"meta": meta, "rows": rows})
+    render_table(meta, rows)
+
+
+def render_table(meta: dict[str, Any], rows: list[dict[str, Any]]) -> None:
+    """``results/peers.md`` from the data of ``peers.json``."""
+    machine, versions = meta["machine"], meta["versions"]
+    load_before, load_after = meta["load_before"], meta["load_after"]
+    repeats, timeout = meta["repeats"], meta["timeout_s"]
     maptor = {(r["problem"], r["tolerance"]): r for r in rows if r["tool"] == "maptor" and r["ok"]}
     lines = [
         "# freefloat beside MAPTOR and pycollo",
@@ -216,9 +229,10 @@ def write_results(rows, versions, unavailable, load_before, load_after, args) ->
         f"Machine: {machine}; shared and noisy (load average {load_before[0]:.2f} before, "
         f"{load_after[0]:.2f} after; per-run load in peers.json). Versions: "
         + ", ".join(f"{k} {v}" for k, v in versions.items())
-        + f". Whole-process wall time (fresh interpreter per run), median of {args.repeats} runs "
-        "alternated between tools; IPOPT tol 1e-8 everywhere; per-run timeout "
-        f"{args.timeout:g} s. Reference J*: library values (docs/problem-library.md); "
+        + f". Whole-process wall time (fresh interpreter per run), median of {repeats} runs "
+        "alternated between tools (a run that fails or misses its tolerance is recorded once); "
+        "IPOPT tol 1e-8 everywhere; per-run timeout "
+        f"{timeout:g} s. Reference J*: library values (docs/problem-library.md); "
         "the seed FFSM: "
         f"freefloat's converged {SEED_REFERENCE} (no published value).",
         "",
@@ -235,13 +249,16 @@ def write_results(rows, versions, unavailable, load_before, load_after, args) ->
             continue
         m = maptor.get((r["problem"], r["tolerance"]))
         ratio = f"{r['wall_median_s'] / m['wall_median_s']:.2f}x" if m else "-"
+        note = r.get("reason") or ""
+        if not note and r.get("runs", repeats) < repeats:
+            note = f"{r['runs']} run: tolerance not met, not repeated"
         lines.append(
             f"| {r['problem']} | {r['tolerance']:g} | {r['tool']} | {r['wall_median_s']:.2f} | "
             f"{r['wall_min_s']:.2f} | {ratio} | {r['mesh_iterations']} | {r['points']} | "
             f"{r['rel_error']:.1e} | {'yes' if r['tolerance_met'] else 'no'} "
-            f"| {r.get('reason') or ''} |"
+            f"| {note} |"
         )
-    for tool, reason in unavailable.items():
+    for tool, reason in meta["unavailable"].items():
         lines.append(f"\n{tool} could not be installed: {reason}")
     write_text(RESULTS / "peers.md", "\n".join(lines) + "\n")
 
