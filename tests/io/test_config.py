@@ -107,6 +107,24 @@ MISTAKES = [
         ["expected a number", "got True", "Fix:"],
     ),
     (
+        "jit-yes",
+        BASE + "[method]\njit = 'yes'\n",
+        "method.jit",
+        ['expected true, false or "auto"', "got 'yes'", 'Fix: e.g. jit = "auto"'],
+    ),
+    (
+        "threads-zero",
+        BASE + "[method]\nthreads = 0\n",
+        "method.threads",
+        ["expected an integer in [1, 256]", "got 0"],
+    ),
+    (
+        "derivatives-unknown",
+        BASE + "[method]\nderivatives = 'exact'\n",
+        "method.derivatives",
+        ["'exact'", "nodes", "graph"],
+    ),
+    (
         "tolerance-above-one",
         BASE + "[method]\ntolerance = 2\n",
         "method.tolerance",
@@ -453,3 +471,15 @@ def test_with_method_keeps_only_the_options_the_new_refiner_has(tmp_path):
     assert gpm.method.options == {"max_degree": 14}
     assert build_setup(gpm).refiner.max_degree == 14  # type: ignore[attr-defined]
     assert build_setup(config.with_method("ph-radau")).refiner.max_degree == 14  # type: ignore[attr-defined]
+
+
+def test_derivative_keys_reach_the_solver(tmp_path):
+    import freefloat as ff
+    from freefloat.io.build import build_setup
+
+    path = tmp_path / "c.toml"
+    path.write_text(BASE + "[method]\nderivatives = 'graph'\njit = false\nthreads = 2\n")
+    setup = build_setup(load_config(path))
+    assert setup.derivatives == ff.Derivatives(method="graph", jit=False, threads=2)
+    path.write_text(BASE)
+    assert build_setup(load_config(path)).derivatives == ff.Derivatives(jit="auto")
