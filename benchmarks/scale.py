@@ -237,7 +237,11 @@ def main() -> int:
     parser.add_argument("--dof-worker", nargs=2, metavar=("KIND", "JOINTS"))
     parser.add_argument("--part", choices=("points", "dof", "all"), default="all")
     parser.add_argument("--replot", action="store_true", help="redraw the plots from scale.json")
+    parser.add_argument("--warm-jit", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.warm_jit:
+        print(f"{warm_jit_cache():.3f}")
+        return 0
     if args.replot:
         saved = json.loads((RESULTS / "scale.json").read_text(encoding="utf-8"))
         plot(saved["rows"])
@@ -253,8 +257,19 @@ def main() -> int:
     from freefloat.io.atomic import write_json, write_text
 
     load_before = os.getloadavg()
-    compile_s = warm_jit_cache() if args.part != "dof" else 0.0
+    # In its own process: a worker's ru_maxrss starts from its parent's resident size (fork),
+    # so the parent must stay small for the memory column to mean anything.
+    compile_s = 0.0
+    if args.part != "dof":
+        warm = subprocess.run(
+            [sys.executable, __file__, "--warm-jit"], capture_output=True, text=True, cwd=ROOT
+        )
+        compile_s = float(warm.stdout.split()[-1]) if warm.returncode == 0 else float("nan")
+    previous = json.loads((RESULTS / "scale.json").read_text()) if args.part != "all" else {}
     rows: list[dict[str, Any]] = []
+    if args.part == "dof":
+        rows = previous.get("rows", [])
+        compile_s = previous.get("meta", {}).get("jit_compile_s", 0.0)
     for name, sizes in SIZES.items() if args.part != "dof" else ():
         for points in sizes:
             if args.quick and points > 2000:
@@ -306,7 +321,8 @@ def main() -> int:
         "max_iter": args.max_iter,
         "jit_compile_s": compile_s,
     }
-    dof_rows = dof_study(args) if args.part != "points" else []
+    # A partial run keeps the other part's rows from the last scale.json.
+    dof_rows = dof_study(args) if args.part != "points" else previous.get("dof_rows", [])
     meta["load_after"] = list(os.getloadavg())
     payload = {"meta": meta, "rows": rows, "slopes": fits, "dof_rows": dof_rows}
     write_json(RESULTS / "scale.json", payload)
