@@ -94,7 +94,7 @@ def test_failed_compile_raises_for_true_and_falls_back_for_auto(tmp_path, monkey
             ff.Mesh.uniform(2, 3),
             derivatives=ff.Derivatives(jit=True, cache_dir=tmp_path),
         )
-    assert not list(tmp_path.glob("*"))  # nothing half-written left behind
+    assert not list(tmp_path.glob("*.so")) and not list(tmp_path.glob("*.tmp"))
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
     with pytest.warns(RuntimeWarning, match="virtual machine"):
         fallback = transcribe(
@@ -124,3 +124,36 @@ def test_cache_directory_resolution(tmp_path, monkeypatch):
     monkeypatch.delenv("FREEFLOAT_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert jit.cache_directory() == tmp_path / "xdg" / "freefloat" / "jit"
+
+
+def test_concurrent_compiles_of_one_function_run_the_compiler_once(tmp_path, monkeypatch):
+    """Sweep workers that need the same library wait for the first compile (a file lock)."""
+    import threading
+    import time
+
+    calls = []
+
+    def slow_compile(jobs, compiler, flags, folder):
+        calls.append(len(jobs))
+        time.sleep(0.3)
+        for _, target in jobs:
+            target.write_bytes(b"")
+
+    monkeypatch.setattr(jit, "_compile", slow_compile)
+    monkeypatch.setattr(jit, "find_compiler", lambda: "cc")
+    monkeypatch.setattr(jit.ca, "external", lambda name, path: path)
+    x = ca.SX.sym("x")
+    function = ca.Function("node_hess", [x], [x**2])
+    results: list = []
+    threads = [
+        threading.Thread(
+            target=lambda: results.append(jit.compile_functions([function], directory=tmp_path))
+        )
+        for _ in range(3)
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert calls == [1]
+    assert len(results) == 3 and len({str(r[0]) for r in results}) == 1

@@ -12,12 +12,13 @@ refinement and every worker of a sweep (the file name is a hash of the Function)
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import casadi as ca
@@ -66,7 +67,9 @@ def compile_functions(
 
     The compilers run in parallel, one process per missing library; each library is written
     under a temporary name and renamed into place, so concurrent solves (sweep workers) never
-    load a half-written file.
+    load a half-written file; and a lock on the cache makes a second process wait for the
+    first one's compile instead of compiling the same Function again (gcc needs 3-4 GB for the
+    14-joint Hessian).
 
     Raises
     ------
@@ -87,7 +90,12 @@ def compile_functions(
                     "install gcc, or use jit=False (CasADi's virtual machine).",
                 )
             )
-        _compile(missing, compiler, list(flags), folder)
+        _make_directory(folder)
+        with _locked(folder / ".lock"):
+            # Another process may have compiled them while this one waited for the lock.
+            missing = [(f, p) for f, p in missing if not p.exists()]
+            if missing:
+                _compile(missing, compiler, list(flags), folder)
     return [ca.external(f.name(), str(p)) for f, p in zip(functions, paths, strict=True)]
 
 
@@ -101,9 +109,34 @@ def is_cached(
     return all(library_path(f, flags, folder).exists() for f in functions)
 
 
-def _compile(
-    jobs: Sequence[tuple[ca.Function, Path]], compiler: str, flags: list[str], folder: Path
-) -> None:
+@contextlib.contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    """An exclusive advisory lock on ``path`` (POSIX ``flock``; no lock where unavailable)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: concurrent compiles are wasteful but still correct
+        yield
+        return
+    try:
+        handle = open(path, "a")  # noqa: SIM115 (closed below, after the unlock)
+    except OSError as error:
+        raise SolverError(
+            describe(
+                "derivatives: jit cache directory",
+                "a writable directory",
+                f"{path.parent} ({error.strerror})",
+                "set FREEFLOAT_CACHE_DIR or Derivatives(cache_dir=...) to a writable folder.",
+            )
+        ) from None
+    with handle:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+def _make_directory(folder: Path) -> None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -115,6 +148,11 @@ def _compile(
                 "set FREEFLOAT_CACHE_DIR or Derivatives(cache_dir=...) to a writable folder.",
             )
         ) from None
+
+
+def _compile(
+    jobs: Sequence[tuple[ca.Function, Path]], compiler: str, flags: list[str], folder: Path
+) -> None:
     with tempfile.TemporaryDirectory(prefix="freefloat-jit-") as work:
         running = []
         for function, target in jobs:
