@@ -36,10 +36,10 @@ def problem() -> ff.Problem:
 @pytest.mark.parametrize(
     ("kwargs", "fragment"),
     [
-        ({"ipopt": {"no_such_option": 1}}, "ipopt option no_such_option=1"),
-        ({"ipopt": {"tol": "abc"}}, "ipopt option tol='abc'"),
+        ({"ipopt": {"no_such_option": 1}}, "ipopt option 'no_such_option': expected an IPOPT"),
+        ({"ipopt": {"tol": "abc"}}, "ipopt option 'tol': expected a number (real), got 'abc'"),
         ({"ipopt": ["tol"]}, "ipopt options: expected a mapping"),
-        ({"ipopt": {"tol": [1e-8]}}, "ipopt option 'tol': expected a string or a number"),
+        ({"ipopt": {"tol": [1e-8]}}, "ipopt option 'tol': expected a number (real), got [1e-08]"),
         # HSL's ma97 without libhsl crashed the interpreter (segmentation fault); ma27 ended
         # "Invalid_Option" as if the solve had failed.
         ({"ipopt": {"linear_solver": "ma97"}}, "linear_solver='ma97': expected a linear solver"),

@@ -163,13 +163,15 @@ def valid_config(draw) -> dict[str, Any]:
     if method:
         data["method"] = method
     if draw(st.booleans()):
-        data["ipopt"] = draw(
-            st.dictionaries(
-                st.sampled_from(["tol", "max_iter", "print_level", "linear_solver"]),
-                st.one_of(st.integers(0, 10**4), st.floats(1e-12, 1.0), st.just("mumps")),
-                max_size=3,
-            )
-        )
+        # Valid values of each option (its range in IPOPT's catalogue): the reader checks them.
+        values = {
+            "tol": st.floats(1e-12, 1.0),
+            "max_iter": st.integers(0, 10**4),
+            "print_level": st.integers(0, 12),
+            "linear_solver": st.just("mumps"),
+        }
+        keys = draw(st.lists(st.sampled_from(sorted(values)), max_size=3, unique=True))
+        data["ipopt"] = {key: draw(values[key]) for key in keys}
     if draw(st.booleans()):
         data["output"] = {"directory": "out/x", "figures": draw(st.booleans())}
     return data

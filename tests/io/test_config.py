@@ -232,19 +232,19 @@ MISTAKES = [
         "ipopt-unknown-option",
         BASE + "[ipopt]\nmax_itr = 10\n",
         "ipopt.max_itr",
-        ["expected an option name and value IPOPT accepts", "max_itr = 10", "Fix:"],
+        ["expected an IPOPT option name", "'max_itr'", "Fix: did you mean 'max_iter'?"],
     ),
     (
         "ipopt-wrong-value-type",
         BASE + "[ipopt]\nmax_iter = 'many'\n",
         "ipopt.max_iter",
-        ["max_iter = 'many'", "Fix:"],
+        ["expected a number (integer)", "got 'many'", "Fix:"],
     ),
     (
         "ipopt-table-value",
         BASE + "[ipopt]\nmax_iter = [1]\n",
         "ipopt.max_iter",
-        ["expected a number or a string", "got [1]"],
+        ["expected a number (integer)", "got [1]"],
     ),
     (
         "invalid-toml",

@@ -149,22 +149,22 @@ def test_refinement_limits(reference, limits, message):
 MISUSES = [
     pytest.param(
         {"ipopt": {"tol": "abc"}},
-        ("ipopt option tol='abc'", "option names and values IPOPT accepts", "type mismatch"),
+        ("ipopt option 'tol'", "a number (real)", "'abc'"),
         id="ipopt-value-type",
     ),
     pytest.param(
         {"ipopt": {"no_such_option": 1}},
-        ("ipopt option no_such_option=1", "IPOPT accepts", "No such IPOPT option"),
+        ("ipopt option 'no_such_option'", "an IPOPT option name", "'no_such_option'"),
         id="ipopt-unknown-option",
     ),
     pytest.param(
         {"ipopt": {"tol": -1.0}},
-        ("ipopt option tol=-1.0", "IPOPT accepts", "Invalid options"),
+        ("ipopt option 'tol'", "a real with 0 < value", "-1.0"),
         id="ipopt-value-out-of-range",
     ),
     pytest.param(
         {"ipopt": {"print_level": [1]}},
-        ("ipopt option 'print_level'", "a string or a number", "[1]"),
+        ("ipopt option 'print_level'", "a number (integer)", "[1]"),
         id="ipopt-value-list",
     ),
     pytest.param(

@@ -17,7 +17,7 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
                        default "auto"), threads
     [method.initial_mesh] intervals, degree
     [method.options]   refiner options (e.g. r_max)
-    [ipopt]            IPOPT options, passed through
+    [ipopt]            IPOPT options (numbers and named values; none that names a file)
     [output]           directory, figures, animation
 """
 
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from freefloat._core.errors import ConfigError, FreefloatError
+from freefloat._core.errors import ConfigError, FreefloatError, describe, excerpt, shorten
 from freefloat.io.expressions import evaluate
 
 SCHEMES = ("radau", "gauss")
@@ -88,6 +88,22 @@ _METHOD_KEYS = (
 )
 _MESH_KEYS = ("intervals", "degree")
 _OUTPUT_KEYS = ("directory", "figures", "animation")
+
+MAX_DEPTH = 32
+"""Most levels of tables and arrays nested in a config or sweep file.
+
+A config needs five (``task.end_effector.orientation`` is a list of rows); the limit keeps the
+readers, the sweep's TOML writer and ``repr`` in messages from exceeding Python's recursion limit
+on a file nested a thousand levels deep.
+"""
+
+_BOMS = (
+    (b"\xef\xbb\xbf", "utf-8-sig"),
+    (b"\xff\xfe\x00\x00", "UTF-32"),
+    (b"\x00\x00\xfe\xff", "UTF-32"),
+    (b"\xff\xfe", "UTF-16"),
+    (b"\xfe\xff", "UTF-16"),
+)
 
 
 @dataclass(frozen=True)
@@ -167,7 +183,7 @@ class Config:
         if tolerance is not None:
             if not (isinstance(tolerance, float) and 0 < tolerance < 1):
                 raise ConfigError(
-                    f"--tol: expected a number in (0, 1), got {tolerance!r}. Fix: e.g. --tol 1e-6."
+                    describe("--tol", "a number in (0, 1)", tolerance, "e.g. --tol 1e-6.")
                 )
             method = MethodConfig(**{**method.__dict__, "tolerance": tolerance})
         return Config(self.path, self.robot, self.task, method, self.ipopt, self.output)
@@ -199,22 +215,93 @@ def load_config(path: str | Path) -> Config:
 
 
 def read_text(path: Path) -> str:
-    """The UTF-8 text of a config or sweep file; ConfigError naming the file if unreadable."""
+    """The text of a config or sweep file: UTF-8, with or without a byte-order mark.
+
+    Editors on Windows save UTF-8 with a byte-order mark, which :mod:`tomllib` refuses as an
+    invalid statement; it is dropped here. TOML files are UTF-8 by definition, so a UTF-16 or
+    UTF-32 file (its byte-order mark says so) or bytes that are not UTF-8 are refused with the
+    line of the first bad byte.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, if it is missing, unreadable or not UTF-8.
+    """
     try:
-        return path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file. Fix: check the path.") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: cannot be read ({error}).") from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot be read ({error.strerror or error}).") from None
+    for mark, encoding in _BOMS:
+        if data.startswith(mark) and encoding != "utf-8-sig":
+            raise ConfigError(
+                f"{path}: cannot be read: expected UTF-8 text, got a {encoding} byte-order mark. "
+                "Fix: save the file as UTF-8 (TOML files are UTF-8)."
+            )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        line = data.count(b"\n", 0, error.start) + 1
+        column = error.start - (data.rfind(b"\n", 0, error.start) + 1) + 1
+        raise ConfigError(
+            f"{path}: cannot be read: expected UTF-8 text, got byte "
+            f"0x{data[error.start]:02x} at line {line}, column {column}. "
+            "Fix: save the file as UTF-8 (TOML files are UTF-8)."
+        ) from None
+
+
+def load_toml(text: str, path: str | Path) -> dict[str, Any]:
+    """``tomllib.loads(text)``, every failure a ConfigError naming ``path``.
+
+    Besides syntax errors, :mod:`tomllib` raises RecursionError for arrays or inline tables
+    nested some hundreds of levels deep, and ValueError for an integer of more than 4300
+    digits; and data it reads may nest deeper than :data:`MAX_DEPTH` (dotted keys).
+    """
+    text = text.removeprefix("\ufeff")  # a byte-order mark in text read elsewhere
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error}). Fix: correct the syntax.") from None
+    except RecursionError:
+        raise ConfigError(
+            f"{path}: expected at most {MAX_DEPTH} levels of nested arrays and tables, got "
+            "more than the TOML reader can follow. Fix: remove the extra brackets."
+        ) from None
+    except ValueError as error:  # int("1" * 5000): more digits than Python converts
+        raise ConfigError(
+            f"{path}: not valid TOML for freefloat ({shorten(str(error).split(';')[0], 120)}). "
+            "Fix: write long numbers as floats (e.g. 1e400) or fewer digits."
+        ) from None
+    _check_depth(data, path)
+    return data
+
+
+def _check_depth(data: dict[str, Any], path: str | Path) -> None:
+    """Refuse data nested deeper than :data:`MAX_DEPTH`, naming the key where it goes too deep."""
+    stack: list[tuple[Any, int, str]] = [(data, 0, "")]
+    while stack:
+        node, depth, key = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ConfigError(
+                f"{path}:{shorten(key, 120)}: expected at most {MAX_DEPTH} levels of nested "
+                "arrays and tables, got more. Fix: remove the extra nesting (a config needs "
+                "five levels at most)."
+            )
+        if isinstance(node, dict):
+            for name, value in node.items():
+                if isinstance(value, dict | list):
+                    stack.append((value, depth + 1, f"{key}.{name}" if key else str(name)))
+        elif isinstance(node, list):
+            for i, value in enumerate(node):
+                if isinstance(value, dict | list):
+                    stack.append((value, depth + 1, f"{key}[{i}]"))
 
 
 def parse_config(text: str, path: str | Path = "<config>") -> Config:
     """Validate TOML ``text`` as if read from ``path``."""
     path = Path(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error}). Fix: correct the syntax.") from None
+    data = load_toml(text, path)
     reader = _Reader(str(path))
     reader.keys(data, _SECTIONS, "")
     for required in ("robot", "task"):
@@ -238,9 +325,10 @@ def parse_config(text: str, path: str | Path = "<config>") -> Config:
 
 
 def _unknown(where: str, given: str, choices) -> str:
-    close = difflib.get_close_matches(given, list(choices), n=1)
+    # A multi-megabyte name is neither echoed nor compared (difflib is quadratic in its length).
+    close = difflib.get_close_matches(given, list(choices), n=1) if len(given) < 1000 else []
     hint = f" Did you mean '{close[0]}'?" if close else ""
-    return f"{where}: unknown value '{given}'; expected one of {sorted(choices)}.{hint}"
+    return f"{where}: unknown value {excerpt(given)}; expected one of {sorted(choices)}.{hint}"
 
 
 class _Reader:
@@ -253,16 +341,17 @@ class _Reader:
         return f"{self.file}:{key}"
 
     def fail(self, key: str, expected: str, given: object, fix: str) -> ConfigError:
-        shown = given if isinstance(given, str) and given.startswith("<") else repr(given)
-        return ConfigError(f"{self.where(key)}: expected {expected}, got {shown}. Fix: {fix}")
+        # "<missing>"-style placeholders are shown as they are, values as a bounded repr.
+        shown = given if isinstance(given, str) and given.startswith("<") else excerpt(given)
+        return ConfigError(describe(self.where(key), expected, shown, fix))
 
     def keys(self, table: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
         for key in table:
             if key not in allowed:
-                close = difflib.get_close_matches(key, allowed, n=1)
+                close = difflib.get_close_matches(key, allowed, n=1) if len(key) < 1000 else []
                 hint = f" Did you mean '{close[0]}'?" if close else ""
                 raise ConfigError(
-                    f"{self.where(prefix + key)}: unknown key '{key}'.{hint} "
+                    f"{self.where(shorten(prefix + key))}: unknown key {excerpt(key)}.{hint} "
                     f"Allowed here: {', '.join(allowed)}."
                 )
 
@@ -274,19 +363,39 @@ class _Reader:
 
     # -- scalars -------------------------------------------------------------------------------
 
-    def number(self, value: Any, key: str) -> float:
+    def number(self, value: Any, key: str, *, finite: bool = False) -> float:
+        """A number or an expression; ``finite`` refuses inf (where only a bound may be open)."""
         if isinstance(value, bool):
             raise self.fail(key, "a number", value, 'write e.g. 1.5 or "pi/3".')
-        if isinstance(value, int | float):
+        if isinstance(value, int):
+            try:
+                number = float(value)
+            except OverflowError:  # an integer of 309 digits or more
+                raise self.fail(
+                    key,
+                    "a number within the floating-point range (magnitude below 1.8e308)",
+                    value,
+                    "write a smaller number.",
+                ) from None
+        elif isinstance(value, float):
             if math.isnan(value):
                 raise self.fail(key, "a number, not nan", value, "write a number.")
-            return float(value)
-        if isinstance(value, str):
-            return evaluate(value, self.where(key))
-        raise self.fail(key, "a number", value, 'write e.g. 1.5 or "pi/3".')
+            number = value
+        elif isinstance(value, str):
+            number = evaluate(value, self.where(key))
+        else:
+            raise self.fail(key, "a number", value, 'write e.g. 1.5 or "pi/3".')
+        if finite and math.isinf(number):
+            # inf here would only fail later, in a message about the guess or the NLP that
+            # does not name this key; 1e400 is read as inf too.
+            raise self.fail(key, "a finite number", value, "write a finite number.")
+        return number
 
-    def positive(self, value: Any, key: str) -> float:
-        number = self.number(value, key)
+    def finite(self, value: Any, key: str) -> float:
+        return self.number(value, key, finite=True)
+
+    def positive(self, value: Any, key: str, *, finite: bool = False) -> float:
+        number = self.number(value, key, finite=finite)
         if not number > 0:
             raise self.fail(key, "a positive number", value, "e.g. 1e-3.")
         return number
@@ -308,13 +417,15 @@ class _Reader:
             raise ConfigError(_unknown(self.where(key), value, choices))
         return value
 
-    def vector(self, value: Any, key: str) -> list[float]:
+    def vector(self, value: Any, key: str, *, finite: bool = True) -> list[float]:
         if isinstance(value, list):
-            return [self.number(v, f"{key}[{i}]") for i, v in enumerate(value)]
-        return [self.number(value, key)]
+            return [self.number(v, f"{key}[{i}]", finite=finite) for i, v in enumerate(value)]
+        return [self.number(value, key, finite=finite)]
 
-    def scalar_or_vector(self, value: Any, key: str) -> float | list[float]:
-        return self.vector(value, key) if isinstance(value, list) else self.number(value, key)
+    def scalar_or_vector(self, value: Any, key: str, *, finite: bool = True):
+        if isinstance(value, list):
+            return self.vector(value, key, finite=finite)
+        return self.number(value, key, finite=finite)
 
     def bounds(self, value: Any, key: str) -> list[Any]:
         """``[lower, upper]``, each a number or a list; or ``{lower = ..., upper = ...}``."""
@@ -329,10 +440,24 @@ class _Reader:
             raise self.fail(
                 key, "[lower, upper] or {lower = ..., upper = ...}", value, "e.g. [-1, 1]."
             )
-        return [
-            self.scalar_or_vector(v, f"{key}.{side}")
+        sides = [
+            self.scalar_or_vector(v, f"{key}.{side}", finite=False)
             for v, side in zip(pair, ("lower", "upper"), strict=True)
         ]
+        # inf is an open side, but only -inf below and +inf above: a lower bound of +inf
+        # would surface as "q0 outside its bounds" or a failed guess, not naming this key.
+        for side, closed, sign in (("lower", sides[0], math.inf), ("upper", sides[1], -math.inf)):
+            values = closed if isinstance(closed, list) else [closed]
+            if sign in values:
+                i = values.index(sign)
+                where = f"{key}.{side}" + (f"[{i}]" if isinstance(closed, list) else "")
+                raise self.fail(
+                    where,
+                    f"a {side} bound {'below +inf' if side == 'lower' else 'above -inf'}",
+                    sign,
+                    "use -inf for no lower bound and inf for no upper bound.",
+                )
+        return sides
 
     # -- sections ------------------------------------------------------------------------------
 
@@ -394,18 +519,18 @@ class _Reader:
             out["tf"] = (
                 self.bounds(value, "task.tf")
                 if isinstance(value, list | dict)
-                else self.positive(value, "task.tf")
+                else self.positive(value, "task.tf", finite=True)
             )
         if "t0" in table:
-            out["t0"] = self.number(table["t0"], "task.t0")
+            out["t0"] = self.finite(table["t0"], "task.t0")
         if "max_base_rotation" in table:
             out["max_base_rotation"] = self.positive(
-                table["max_base_rotation"], "task.max_base_rotation"
+                table["max_base_rotation"], "task.max_base_rotation", finite=True
             )
         weights = self.table(table, "weights", optional=True, prefix="task.")
         self.keys(weights, _WEIGHT_KEYS, "task.weights.")
         out["weights"] = {
-            k: self.number(weights.get(k, 0.0), f"task.weights.{k}") for k in _WEIGHT_KEYS
+            k: self.finite(weights.get(k, 0.0), f"task.weights.{k}") for k in _WEIGHT_KEYS
         }
         if "end_effector" in table:
             ee = self.table(table, "end_effector", prefix="task.")
@@ -429,7 +554,7 @@ class _Reader:
                         for i, row in enumerate(value)
                     ]
                 else:
-                    target["orientation"] = self.number(value, "task.end_effector.orientation")
+                    target["orientation"] = self.finite(value, "task.end_effector.orientation")
             out["end_effector"] = target
         if "qf" not in out and "end_effector" not in out:
             raise self.fail(
@@ -510,16 +635,20 @@ class _Reader:
         return name
 
     def ipopt(self, table: dict[str, Any]) -> dict[str, Any]:
+        """IPOPT options, each checked against the installed IPOPT's catalogue.
+
+        An allow-list, not a pass-through: unknown names, values outside an option's range and
+        every option that names a file or a library (``hsllib``, ``output_file``, ...) are
+        refused, so that a config can neither load code into the process nor write a file.
+        """
+        from freefloat.nlp.ipopt import check_option
+
         out: dict[str, Any] = {}
         for key, value in table.items():
-            if isinstance(value, bool) or not isinstance(value, int | float | str):
-                raise self.fail(
-                    f"ipopt.{key}",
-                    "a number or a string",
-                    value,
-                    "see the IPOPT options reference.",
-                )
-            out[key] = value
+            try:
+                out[key] = check_option(key, value, self.where(f"ipopt.{key}"))
+            except FreefloatError as error:
+                raise ConfigError(str(error)) from None
         return out
 
     def output(self, table: dict[str, Any]) -> dict[str, Any]:

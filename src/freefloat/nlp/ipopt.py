@@ -5,6 +5,9 @@ This module is the only place in freefloat that creates an NLP solver.
 
 from __future__ import annotations
 
+import difflib
+import math
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -52,13 +55,37 @@ _STATUS = {
 }
 
 
+# Options that name a file IPOPT would write or read, or a library it would load: a config or
+# an options dictionary must never choose those (an attacker's shared object runs its
+# constructors on load; an output file may be any path). A solver library can be chosen by the
+# person running freefloat, through the environment variable named here.
+_FILE_OPTIONS: dict[str, str] = {
+    "hsllib": "set the environment variable FREEFLOAT_HSLLIB to the HSL library instead.",
+    "pardisolib": "set the environment variable FREEFLOAT_PARDISOLIB to the Pardiso library "
+    "instead.",
+    "output_file": "IPOPT's log goes to the console with print_level (e.g. 5); redirect it with "
+    "the shell.",
+    "option_file_name": "give the options themselves (freefloat never reads ipopt.opt files).",
+}
+
+# Options IPOPT accepts that its documentation does not list.
+_UNDOCUMENTED: dict[str, tuple[Any, ...]] = {"sb": ("string", ("yes", "no"))}
+
+LIBRARY_VARIABLES = {"hsllib": "FREEFLOAT_HSLLIB", "pardisolib": "FREEFLOAT_PARDISOLIB"}
+"""Environment variables that choose the HSL and Pardiso libraries (never a config)."""
+
+# IPOPT integers are C ints.
+_INT_RANGE = (-(2**31), 2**31 - 1)
+
+
 def ipopt_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Merge user IPOPT options over :data:`IPOPT_DEFAULTS`, checking names and value types.
+    """Merge user IPOPT options over :data:`IPOPT_DEFAULTS`, each checked by :func:`check_option`.
 
     Raises
     ------
     ProblemDefinitionError
-        For an option name IPOPT does not know or a value of the wrong type.
+        For an option IPOPT does not have, one that names a file or library, or a value of the
+        wrong type or outside the option's documented range.
     """
     if options is not None and not isinstance(options, Mapping):
         raise ProblemDefinitionError(
@@ -71,22 +98,124 @@ def ipopt_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
         )
     merged = dict(IPOPT_DEFAULTS)
     for key, value in (options or {}).items():
-        if not isinstance(key, str):
-            raise ProblemDefinitionError(
-                describe("ipopt options", "option names as strings", key, "use e.g. 'tol'.")
-            )
-        if not isinstance(value, str | int | float) or isinstance(value, bool):
-            raise ProblemDefinitionError(
-                describe(
-                    f"ipopt option '{key}'",
-                    "a string or a number",
-                    value,
-                    "see the IPOPT options reference.",
-                )
-            )
-        merged[key] = value
+        merged[key] = check_option(key, value)
     _check_linear_solver(merged)
     return merged
+
+
+def check_option(key: object, value: object, where: str | None = None) -> Any:
+    """The value IPOPT gets for option ``key``; refuse what freefloat does not pass on.
+
+    Every option is checked against the catalogue of the installed IPOPT
+    (:mod:`freefloat.nlp._ipopt_catalogue`): numbers must be finite and in the option's range,
+    integers integral and within a C int, strings one of the option's values. Options that name
+    files or libraries are refused.
+
+    Parameters
+    ----------
+    key, value
+        The option.
+    where : str, optional
+        How messages name the option (default ``ipopt option 'key'``), e.g. ``file:ipopt.key``.
+
+    Raises
+    ------
+    ProblemDefinitionError
+    """
+    from freefloat.nlp._ipopt_catalogue import OPTIONS
+
+    if not isinstance(key, str):
+        raise ProblemDefinitionError(
+            describe("ipopt options", "option names as strings", key, "use e.g. 'tol'.")
+        )
+    where = where or f"ipopt option '{key}'"
+    if key in _FILE_OPTIONS:
+        raise ProblemDefinitionError(
+            describe(
+                where,
+                "an option that names no file or library (freefloat does not let options "
+                "choose what IPOPT opens or loads)",
+                f"{key} = {_short(value)}",
+                _FILE_OPTIONS[key],
+            )
+        )
+    spec = _UNDOCUMENTED.get(key) or OPTIONS.get(key)
+    if spec is None:
+        close = difflib.get_close_matches(key, [*OPTIONS, *_UNDOCUMENTED], n=1)
+        fix = f"did you mean '{close[0]}'?" if close else "see the list of IPOPT's options."
+        raise ProblemDefinitionError(describe(where, "an IPOPT option name", _short(key), fix))
+    if spec[0] == "string":
+        value = _string_option(where, value, spec[1])
+        if key == "linear_solver" and value == "custom":
+            # A solver object handed to IPOPT in C++, which freefloat never does.
+            raise ProblemDefinitionError(
+                describe(
+                    where,
+                    "mumps, spral, or an HSL or Pardiso solver whose library is installed",
+                    "'custom' (IPOPT would end Invalid_Option)",
+                    "use linear_solver = 'mumps' (the default).",
+                )
+            )
+        return value
+    return _number_option(where, value, *spec)
+
+
+def _short(value: object, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def _string_option(where: str, value: object, choices: tuple[str, ...]) -> str:
+    if isinstance(value, str) and value.lower() in choices:
+        return value.lower()
+    raise ProblemDefinitionError(
+        describe(where, f"one of {', '.join(choices)}", _short(value), f"e.g. '{choices[0]}'.")
+    )
+
+
+def _number_option(
+    where: str,
+    value: object,
+    kind: str,
+    lower: float | None,
+    lower_strict: bool,
+    upper: float | None,
+    upper_strict: bool,
+) -> int | float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ProblemDefinitionError(
+            describe(where, f"a number ({kind})", _short(value), "write it without quotes.")
+        )
+    if kind == "integer":
+        low, high = _INT_RANGE
+        if (isinstance(value, float) and not value.is_integer()) or not low <= value <= high:
+            raise ProblemDefinitionError(
+                describe(where, f"an integer in [{low}, {high}]", _short(value), "e.g. 500.")
+            )
+        value = int(value)
+    elif not math.isfinite(value):
+        raise ProblemDefinitionError(
+            describe(where, "a finite number", value, "e.g. 1e-8, or 1e20 for no limit.")
+        )
+    text = _range_text(kind, lower, lower_strict, upper, upper_strict)
+    below = lower is not None and (value <= lower if lower_strict else value < lower)
+    above = upper is not None and (value >= upper if upper_strict else value > upper)
+    if below or above:
+        raise ProblemDefinitionError(describe(where, text, value, "see IPOPT's options."))
+    return value
+
+
+def _range_text(kind, lower, lower_strict, upper, upper_strict) -> str:
+    def show(bound: float) -> str:
+        return str(int(bound)) if kind == "integer" else f"{bound:g}"
+
+    parts = []
+    if lower is not None:
+        parts.append(f"{show(lower)} {'<' if lower_strict else '<='} ")
+    parts.append("value")
+    if upper is not None:
+        parts.append(f" {'<' if upper_strict else '<='} {show(upper)}")
+    return f"a{'n' if kind == 'integer' else ''} {kind} with {''.join(parts)}"
 
 
 # Linear solvers IPOPT loads from a separate library at run time, and the option naming it.
@@ -96,30 +225,45 @@ _LOADED_SOLVERS = {
 }
 
 
-def _check_linear_solver(options: Mapping[str, Any]) -> None:
-    """Refuse an HSL or Pardiso linear solver whose library cannot be loaded.
+def solver_library(name: str) -> tuple[str, str] | None:
+    """``(option, library)`` IPOPT loads for linear solver ``name``, or None (built in).
+
+    The library is the one the environment variable of :data:`LIBRARY_VARIABLES` names, else
+    IPOPT's default name, found by the system's dynamic loader (never the working directory).
+    """
+    if name not in _LOADED_SOLVERS:
+        return None
+    option, default = _LOADED_SOLVERS[name]
+    return option, os.environ.get(LIBRARY_VARIABLES[option]) or default
+
+
+def _check_linear_solver(options: dict[str, Any]) -> None:
+    """Refuse an HSL or Pardiso linear solver whose library cannot be loaded; name the library.
 
     Without it IPOPT ends ``Invalid_Option`` (ma27, ma57, ma86, pardiso), or crashes the
-    interpreter with a segmentation fault (ma97, measured with the casadi wheel).
+    interpreter with a segmentation fault (ma97, measured with the casadi wheel). The library
+    comes from the environment (:func:`solver_library`) and is written into ``options``.
     """
     import ctypes
 
     name = options.get("linear_solver")
-    if name not in _LOADED_SOLVERS:
+    library = solver_library(str(name))
+    if library is None:
         return
-    option, default = _LOADED_SOLVERS[name]
-    library = str(options.get(option, default))
+    option, path = library
     try:
-        ctypes.CDLL(library)
+        ctypes.CDLL(path)
     except OSError:
         raise ProblemDefinitionError(
             describe(
                 f"ipopt option linear_solver={name!r}",
-                f"a linear solver whose library is installed ({library} for {name})",
-                f"{library} not found",
-                f"use linear_solver='mumps' (the default), or install it and set {option}.",
+                f"a linear solver whose library is installed ({path} for {name})",
+                f"{path} not found",
+                "use linear_solver='mumps' (the default), or install it and set "
+                f"{LIBRARY_VARIABLES[option]} to its path.",
             )
         ) from None
+    options[option] = path
 
 
 def _rejected_options(options: Mapping[str, Any]) -> list[str]:
@@ -204,7 +348,9 @@ class NLPSolver:
 
     def _solver(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
-            ipopt = dict(self.options)
+            # IPOPT reads ipopt.opt from the working directory unless told otherwise: a file
+            # there could name a library to load. Only the checked options reach IPOPT.
+            ipopt = {**self.options, "option_file_name": ""}
             if warm:
                 ipopt = {**WARM_START_OPTIONS, **ipopt}
             opts = {
