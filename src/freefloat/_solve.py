@@ -50,7 +50,8 @@ class Limits:
     max_mesh_iterations : int
         NLP solves, the first included.
     max_points : int
-        Collocation points summed over every phase; a proposed mesh above it stops the loop.
+        Collocation points summed over every phase; an initial mesh above it is refused
+        (``ProblemDefinitionError``), a proposed mesh above it stops the loop.
     max_wall_time : float
         Seconds; checked between mesh iterations.
     """
@@ -66,7 +67,8 @@ class Limits:
                 raise ProblemDefinitionError(
                     describe(f"limits: {name}", "an int >= 1", value, "e.g. 25.")
                 )
-        if not self.max_wall_time > 0:
+        wall = self.max_wall_time
+        if isinstance(wall, bool) or not isinstance(wall, int | float) or not wall > 0:
             raise ProblemDefinitionError(
                 describe("limits: max_wall_time", "seconds > 0", self.max_wall_time, "e.g. 60.")
             )
@@ -306,6 +308,7 @@ def solve(
     derivative_options = as_derivatives(derivatives)
     solver_options: dict[str, Any] = {} if expand is None else {"expand": bool(expand)}
     meshes = _initial_meshes(problem, mesh)
+    _check_initial_size(meshes, limits)
     state = refiner.init(problem, meshes) if refiner is not None else None
     history: list[MeshIteration] = []
     solution: Solution | None = None
@@ -313,114 +316,125 @@ def solve(
     seen: set[tuple[Mesh, ...]] = set()
     status, message = Status.FAILED, "not started"
     failed: Solution | None = None
-    for iteration in range(limits.max_mesh_iterations):
-        seen.add(meshes)
-        t_build = time.perf_counter()
-        values = primal_values(previous, meshes, scheme) if previous and mode else None
-        transcription = transcribe(
-            problem,
-            meshes,
-            scheme,
-            auto_scale=auto_scale,
-            initial_values=values,
-            derivatives=derivative_options,
-        )
-        transcribe_time = time.perf_counter() - t_build
-        duals = dual_values(previous, transcription) if previous and mode == "primal-dual" else None
-        solver = NLPSolver(transcription.nlp, ipopt, **solver_options)
-        solver.build(warm=duals is not None)
-        build_time = time.perf_counter() - t_build
-        started = "guess" if values is None else ("primal-dual" if duals else "primal")
-        nlp_result = solver.solve(
-            lam_z0=None if duals is None else duals[0],
-            lam_g0=None if duals is None else duals[1],
-        )
-        solve_time = nlp_result.solve_time
-        if nlp_result.status is not Status.SOLVED and values is not None:
-            # A warm start can land where IPOPT fails; the guess is the documented fallback.
-            guess = guess_point(problem, transcription)
-            retry = solver.solve(z0=guess)
-            solve_time += retry.solve_time
-            started += "+retry"
-            if retry.status is Status.SOLVED or nlp_result.status is Status.FAILED:
-                nlp_result = retry
-        solution = build_solution(transcription, nlp_result)
-        t_est = time.perf_counter()
-        step: RefinementStep | None = None
-        if refiner is not None and nlp_result.status is Status.SOLVED:
-            step = refiner.step(problem, solution, meshes, state)
-            state = step.state
-            previous = solution
-        estimate_time = time.perf_counter() - t_est
-        row = MeshIteration(
-            iteration=iteration,
-            breakpoints=tuple(m.breakpoints for m in meshes),
-            degrees=tuple(m.degrees for m in meshes),
-            errors=step.errors if step is not None else (),
-            max_error=step.max_error if step is not None else math.nan,
-            n_points=sum(m.n_points for m in meshes),
-            n_variables=transcription.nlp.n_variables,
-            n_constraints=transcription.nlp.n_constraints,
-            ipopt_iterations=nlp_result.iterations,
-            nlp_status=nlp_result.status,
-            nlp_message=nlp_result.message,
-            objective=solution.objective,
-            build_time=build_time,
-            solve_time=solve_time,
-            estimate_time=estimate_time,
-            transcribe_time=transcribe_time,
-            warm_start=started,
-            actions=dict(step.extra.get("actions", {})) if step is not None else {},
-            note=step.reason if step is not None and step.done else "",
-        )
-        history.append(row)
-        if verbose:
-            print(_progress_line(row), flush=True)
-        if callback is not None:
-            callback(row)
-        if nlp_result.status is not Status.SOLVED:
-            status = nlp_result.status
-            message = f"NLP on mesh iteration {iteration}: {nlp_result.message}"
-            if previous is not None:
-                # Keep the best iterate: the last mesh whose NLP was solved. The failed
-                # iterate stays available (extra["failed_solution"]) for diagnosis.
-                failed = solution
-                solution = previous
-                message += (
-                    f"; the solution kept is mesh iteration {iteration - 1}'s "
-                    f"(max error {history[-2].max_error:.3g})"
-                )
-            break
-        if step is None:
-            status, message = Status.SOLVED, nlp_result.message
-            break
-        if step.done:
-            if step.converged:
-                status, message = Status.SOLVED, f"mesh tolerance {refiner.tolerance:g} met"  # type: ignore[union-attr]
-            else:
-                status, message = Status.TOLERANCE_NOT_MET, step.reason or "refiner stopped"
-            break
-        assert step.meshes is not None
-        if tuple(step.meshes) in seen:
-            status = Status.TOLERANCE_NOT_MET
-            message = (
-                "the refiner proposed a mesh solved before (it would cycle); "
-                f"max error {step.max_error:.3g} > {refiner.tolerance:g}"  # type: ignore[union-attr]
+    try:
+        for iteration in range(limits.max_mesh_iterations):
+            seen.add(meshes)
+            t_build = time.perf_counter()
+            values = primal_values(previous, meshes, scheme) if previous and mode else None
+            transcription = transcribe(
+                problem,
+                meshes,
+                scheme,
+                auto_scale=auto_scale,
+                initial_values=values,
+                derivatives=derivative_options,
             )
-            break
-        if sum(m.n_points for m in step.meshes) > limits.max_points:
-            status = Status.TOLERANCE_NOT_MET
-            message = f"next mesh would exceed max_points={limits.max_points}"
-            break
-        if time.perf_counter() - start > limits.max_wall_time:
-            status = Status.TOLERANCE_NOT_MET
-            message = f"max_wall_time={limits.max_wall_time:g} s reached"
-            break
-        if iteration + 1 == limits.max_mesh_iterations:
-            status = Status.TOLERANCE_NOT_MET
-            message = f"max_mesh_iterations={limits.max_mesh_iterations} reached"
-            break
-        meshes = tuple(step.meshes)
+            transcribe_time = time.perf_counter() - t_build
+            duals = None
+            if previous and mode == "primal-dual":
+                duals = dual_values(previous, transcription)
+            solver = NLPSolver(transcription.nlp, ipopt, **solver_options)
+            solver.build(warm=duals is not None)
+            build_time = time.perf_counter() - t_build
+            started = "guess" if values is None else ("primal-dual" if duals else "primal")
+            nlp_result = solver.solve(
+                lam_z0=None if duals is None else duals[0],
+                lam_g0=None if duals is None else duals[1],
+            )
+            solve_time = nlp_result.solve_time
+            if nlp_result.status is not Status.SOLVED and values is not None:
+                # A warm start can land where IPOPT fails; the guess is the documented fallback.
+                guess = guess_point(problem, transcription)
+                retry = solver.solve(z0=guess)
+                solve_time += retry.solve_time
+                started += "+retry"
+                if retry.status is Status.SOLVED or nlp_result.status is Status.FAILED:
+                    nlp_result = retry
+            solution = build_solution(transcription, nlp_result)
+            t_est = time.perf_counter()
+            step: RefinementStep | None = None
+            if refiner is not None and nlp_result.status is Status.SOLVED:
+                step = refiner.step(problem, solution, meshes, state)
+                state = step.state
+                previous = solution
+            estimate_time = time.perf_counter() - t_est
+            row = MeshIteration(
+                iteration=iteration,
+                breakpoints=tuple(m.breakpoints for m in meshes),
+                degrees=tuple(m.degrees for m in meshes),
+                errors=step.errors if step is not None else (),
+                max_error=step.max_error if step is not None else math.nan,
+                n_points=sum(m.n_points for m in meshes),
+                n_variables=transcription.nlp.n_variables,
+                n_constraints=transcription.nlp.n_constraints,
+                ipopt_iterations=nlp_result.iterations,
+                nlp_status=nlp_result.status,
+                nlp_message=nlp_result.message,
+                objective=solution.objective,
+                build_time=build_time,
+                solve_time=solve_time,
+                estimate_time=estimate_time,
+                transcribe_time=transcribe_time,
+                warm_start=started,
+                actions=dict(step.extra.get("actions", {})) if step is not None else {},
+                note=step.reason if step is not None and step.done else "",
+            )
+            history.append(row)
+            if verbose:
+                print(_progress_line(row), flush=True)
+            if callback is not None:
+                callback(row)
+            if nlp_result.status is not Status.SOLVED:
+                status = nlp_result.status
+                message = f"NLP on mesh iteration {iteration}: {nlp_result.message}"
+                if previous is not None:
+                    # Keep the best iterate: the last mesh whose NLP was solved. The failed
+                    # iterate stays available (extra["failed_solution"]) for diagnosis.
+                    failed = solution
+                    solution = previous
+                    message += (
+                        f"; the solution kept is mesh iteration {iteration - 1}'s "
+                        f"(max error {history[-2].max_error:.3g})"
+                    )
+                break
+            if step is None:
+                status, message = Status.SOLVED, nlp_result.message
+                break
+            if step.done:
+                if step.converged:
+                    status, message = Status.SOLVED, f"mesh tolerance {refiner.tolerance:g} met"  # type: ignore[union-attr]
+                else:
+                    status, message = Status.TOLERANCE_NOT_MET, step.reason or "refiner stopped"
+                break
+            assert step.meshes is not None
+            if tuple(step.meshes) in seen:
+                status = Status.TOLERANCE_NOT_MET
+                message = (
+                    "the refiner proposed a mesh solved before (it would cycle); "
+                    f"max error {step.max_error:.3g} > {refiner.tolerance:g}"  # type: ignore[union-attr]
+                )
+                break
+            if sum(m.n_points for m in step.meshes) > limits.max_points:
+                status = Status.TOLERANCE_NOT_MET
+                message = f"next mesh would exceed max_points={limits.max_points}"
+                break
+            if time.perf_counter() - start > limits.max_wall_time:
+                status = Status.TOLERANCE_NOT_MET
+                message = f"max_wall_time={limits.max_wall_time:g} s reached"
+                break
+            if iteration + 1 == limits.max_mesh_iterations:
+                status = Status.TOLERANCE_NOT_MET
+                message = f"max_mesh_iterations={limits.max_mesh_iterations} reached"
+                break
+            meshes = tuple(step.meshes)
+    except KeyboardInterrupt:
+        # Ctrl-C or SIGTERM outside IPOPT (building, estimating): stop with what was done,
+        # like IPOPT does for an interrupt inside it, instead of losing every mesh iteration.
+        status = Status.INTERRUPTED
+        message = f"interrupted during mesh iteration {len(history)}"
+        if previous is not None:
+            solution = previous
+            message += "; the solution kept is the last solved mesh's"
     if status in (Status.INFEASIBLE, Status.FAILED) and (failed or solution) is not None:
         # IPOPT's status names no constraint: say which named ones (or which NaN) failed.
         why = explain(failed or solution)  # type: ignore[arg-type]
@@ -488,6 +502,34 @@ def _initial_meshes(problem: Problem, mesh: Mesh | Sequence[Mesh] | None) -> tup
             )
         )
     return meshes
+
+
+def _check_initial_size(meshes: tuple[Mesh, ...], limits: Limits) -> None:
+    """Refuse a first mesh above ``limits.max_points`` before anything is transcribed.
+
+    The loop stops when a *proposed* mesh exceeds the limit; the first one must obey it too,
+    or e.g. ``Mesh.uniform(100000, 400)`` (40 million points) goes straight into transcription
+    and runs until memory runs out.
+    """
+    points = sum(m.n_points for m in meshes)
+    if points <= limits.max_points:
+        return
+    sizes = []
+    for m in meshes[:3]:
+        low, high = min(m.degrees), max(m.degrees)
+        degree = f"{low}" if low == high else f"{low}-{high}"
+        sizes.append(f"{m.n_intervals} intervals x {degree} points")
+    if len(meshes) > 3:
+        sizes.append(f"... ({len(meshes)} phases)")
+    raise ProblemDefinitionError(
+        describe(
+            "solve: mesh",
+            f"at most limits.max_points = {limits.max_points} collocation points (all phases)",
+            f"{points} ({'; '.join(sizes)})",
+            "start coarse and let the refiner add points where the error needs them "
+            "(e.g. Mesh.uniform(10, 4)), or raise Limits(max_points=...).",
+        )
+    )
 
 
 def _warm_start_mode(warm_start: object) -> str:

@@ -1,20 +1,24 @@
 """The ``freefloat`` command line.
 
 Exit codes: 0 solved to tolerance; 1 solved but not to tolerance, infeasible or failed;
-2 a usage or configuration error; 130 interrupted (Ctrl-C).
+2 a usage or configuration error; 130 interrupted (Ctrl-C), 143 interrupted by SIGTERM (a run
+interrupted while solving still writes its results directory, status "interrupted").
 """
 
 from __future__ import annotations
 
 import argparse
-import shutil
+import contextlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from freefloat._core.errors import FreefloatError
 
 EXIT_SOLVED, EXIT_NOT_SOLVED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM, what a shell reports for a command that SIGTERM ended
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -81,6 +85,11 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "--max-cases", type=int, metavar="N", help="run at most N unfinished cases (a trial run)"
     )
+    sweep.add_argument(
+        "--force",
+        action="store_true",
+        help="run into a directory that holds another sweep (its table and spec are replaced)",
+    )
     sweep.add_argument("--quiet", action="store_true", help="no progress line")
     return parser
 
@@ -90,34 +99,101 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     ``--help``, ``--version`` and usage errors return argparse's code (0, 0 and 2) instead of
     raising :class:`SystemExit`, so that in-process callers always get an int.
+
+    When standard output is closed before everything is written (``freefloat robots | head
+    -1``), the rest is dropped without a message and the code is 141, what a shell reports for
+    a command that SIGPIPE ended (128 + 13), as ``cat`` or ``grep`` would: a pipeline under
+    ``set -o pipefail`` sees the same as with those. An OS error (a full disk, a read-only or
+    missing folder, a named pipe given for a file) is one line with the reason and the fix that
+    matches it, and code 2.
     """
+    import os
+
+    def closed_output() -> int:
+        # Point stdout at /dev/null: what is still buffered would otherwise fail again when
+        # the interpreter flushes it on exit ("Exception ignored ... BrokenPipeError").
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+        except OSError:
+            return 141
+        try:
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):  # stdout is no file (captured, replaced)
+            pass
+        finally:
+            os.close(devnull)
+        return 141
+
     try:
         args = _parser().parse_args(argv)
     except SystemExit as done:
         return done.code if isinstance(done.code, int) else EXIT_USAGE if done.code else 0
+    except BrokenPipeError:  # --help into a closed pipe
+        return closed_output()
+    terminated: list[int] = []
     try:
-        if args.command == "solve":
-            return _solve(args)
-        if args.command == "compare":
-            return _compare(args)
-        if args.command == "verify":
-            return _verify(args)
-        if args.command == "sweep":
-            return _sweep(args)
-        return _robots()
+        with _sigterm_as_interrupt(terminated):
+            return _dispatch(args)
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print("interrupted" + (" (SIGTERM)" if terminated else ""), file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except FreefloatError as error:
         print(f"freefloat: error: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except OSError as error:  # a copy or figure on a full disk or read-only folder
+    except BrokenPipeError:
+        return closed_output()
+    except OSError as error:  # a copy or figure on a full disk or read-only folder...
+        from freefloat._core.errors import shorten
+        from freefloat.io.atomic import os_error_fix, os_error_reason
+
+        where = "freefloat" if error.filename is None else shorten(str(error.filename))
+        fix = os_error_fix(error)
         print(
-            f"freefloat: error: {error.filename or ''}: cannot write ({error.strerror or error}). "
-            "Fix: free disk space, or choose a writable --out directory.",
+            f"freefloat: error: {where}: the operating system refused ({os_error_reason(error)})."
+            + (f" Fix: {fix}" if fix else ""),
             file=sys.stderr,
         )
         return EXIT_USAGE
+
+
+def _dispatch(args) -> int:
+    if args.command == "solve":
+        return _solve(args)
+    if args.command == "compare":
+        return _compare(args)
+    if args.command == "verify":
+        return _verify(args)
+    if args.command == "sweep":
+        return _sweep(args)
+    return _robots()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt(seen: list[int]) -> Iterator[None]:
+    """Let SIGTERM unwind the command like Ctrl-C (KeyboardInterrupt), recording it in ``seen``.
+
+    By default SIGTERM ends the process at once: a half-written results directory stays behind
+    and the run is lost. As a KeyboardInterrupt, a solve stops with what it has and writes it,
+    a write in progress is abandoned cleanly, and the exit code is 143 (128 + 15). Only the main
+    thread can own signal handlers.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous in (None, signal.SIG_IGN):  # set outside Python, or ignored on purpose
+        yield
+        return
+
+    def handler(signum, frame) -> None:
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _output_dir(args, config, suffix: str = "") -> Path:
@@ -138,19 +214,18 @@ def _progress(quiet: bool):
 
 def _solve(args) -> int:
     from freefloat.io.config import load_config
-    from freefloat.io.results import prepare_directory
     from freefloat.io.run import run_config
+    from freefloat.io.rundir import check_target
     from freefloat.outputs import write_results
 
     config = load_config(args.config).with_method(args.method, args.tol)
-    out = prepare_directory(_output_dir(args, config), force=args.force)
-    shutil.copyfile(config.path, out / "config.toml")
+    out = check_target(_output_dir(args, config), force=args.force)  # refused before solving
     run = run_config(config, label=args.method, callback=_progress(args.quiet))
     figures = config.output["figures"] and not args.no_figures
     write_results(
         out,
         run,
-        force=True,
+        force=args.force,
         figures=figures,
         animation=figures and config.output["animation"] and not args.no_animation,
     )
@@ -164,9 +239,9 @@ def _solve(args) -> int:
 def _compare(args) -> int:
     from freefloat.io.atomic import write_json, write_text
     from freefloat.io.config import METHODS, ConfigError, load_config
-    from freefloat.io.results import prepare_directory
     from freefloat.io.run import run_config
-    from freefloat.outputs import write_results
+    from freefloat.io.rundir import check_target, results_directory, write_manifest
+    from freefloat.outputs import write_run
 
     names = [m.strip() for m in args.methods.split(",") if m.strip()]
     if not names:
@@ -184,8 +259,7 @@ def _compare(args) -> int:
                 f"--methods: unknown method '{name}'.{hint} Expected some of {list(METHODS)}."
             )
     base = load_config(args.config)
-    out = prepare_directory(_output_dir(args, base), force=args.force)
-    shutil.copyfile(base.path, out / "config.toml")
+    out = check_target(_output_dir(args, base), force=args.force)  # refused before solving
     runs = {}
     robot = None
     for name in names:
@@ -196,39 +270,41 @@ def _compare(args) -> int:
         robot = run.robot
         runs[name] = run
     rows = [_table_row(name, run) for name, run in runs.items()]
-    write_json(out / "comparison.json", rows)
-    write_text(out / "comparison.md", _markdown(rows))
     figures = base.output["figures"] and not args.no_figures
-    for name, run in runs.items():
-        sub = out / name
-        sub.mkdir(exist_ok=True)
-        shutil.copyfile(base.path, sub / "config.toml")
-        write_results(sub, run, force=True, figures=figures, animation=False)
-    first = runs[names[0]]
-    write_results(
-        out,
-        first,
-        force=True,
-        figures=figures,
-        animation=figures and base.output["animation"],
-        comparison=runs,
-        table=rows,
-    )
+    # Every method's sub-directory and the overview are one run of `compare`: written together
+    # beside `out` and swapped in as a whole. Each sub-directory has its own manifest, so that
+    # `freefloat verify out/NAME` can check it.
+    with results_directory(out, force=args.force) as staging:
+        write_json(staging / "comparison.json", rows)
+        write_text(staging / "comparison.md", _markdown(rows))
+        for name, run in runs.items():
+            write_run(staging / name, run, figures=figures, animation=False)
+            write_manifest(staging / name)
+        write_run(
+            staging,
+            runs[names[0]],
+            figures=figures,
+            animation=figures and base.output["animation"],
+            comparison=runs,
+            table=rows,
+        )
     print(_markdown(rows))
     print(f"results in {out}")
     return _exit_code(list(runs.values()))
 
 
 def _exit_code(runs: list) -> int:
-    """0 when every run is solved to tolerance; 130 when one was interrupted; else 1.
+    """0 when every run is solved to tolerance; 130 (143) when Ctrl-C (SIGTERM) interrupted one;
+    else 1.
 
     Ctrl-C inside IPOPT does not raise KeyboardInterrupt: IPOPT stops with
     User_Requested_Stop, the driver returns status "interrupted" with the results so far.
     """
     from freefloat._core.status import Status
 
-    if any(r.result.status is Status.INTERRUPTED for r in runs):
-        return EXIT_INTERRUPTED
+    interrupted = [r for r in runs if r.result.status is Status.INTERRUPTED]
+    if interrupted:
+        return 128 + int(interrupted[-1].signal or signal.SIGINT)
     return EXIT_SOLVED if all(r.result.success for r in runs) else EXIT_NOT_SOLVED
 
 
@@ -273,11 +349,14 @@ def _verify(args) -> int:
 
     check = verify_directory(args.directory)
     sim = check.simulation
-    print(f"re-simulated      {check.directory}")
-    print(f"max state error   {sim.max_error:.3g} (recorded {_g(check.recorded_error)})")
-    print(f"final state error {abs(sim.final_error).max():.3g}")
+    print(f"re-simulated      {check.directory}" if sim else f"checked           {check.directory}")
+    for problem in check.problems:
+        print(f"not one run       {problem}")
+    if sim is not None:
+        print(f"max state error   {sim.max_error:.3g} (recorded {_g(check.recorded_error)})")
+        print(f"final state error {abs(sim.final_error).max():.3g}")
     print("agrees with the recorded result" if check.agrees else "DISAGREES with the record")
-    return EXIT_SOLVED if check.agrees and sim.success else EXIT_NOT_SOLVED
+    return EXIT_SOLVED if check.agrees and sim is not None and sim.success else EXIT_NOT_SOLVED
 
 
 def _sweep(args) -> int:

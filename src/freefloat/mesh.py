@@ -101,7 +101,10 @@ class Mesh:
     @classmethod
     def from_fractions(cls, widths: Sequence[float], degrees: Sequence[int] | int) -> Mesh:
         """Intervals of relative ``widths`` (normalised to sum to 1), like GPOPS-II's mesh input."""
-        w = np.asarray(widths, dtype=float)
+        try:
+            w = np.asarray(widths, dtype=float)
+        except (TypeError, ValueError):  # "ab", [None], [[1], [2, 3]]
+            w = np.array([np.nan])
         if w.ndim != 1 or w.size == 0 or np.any(w <= 0) or not np.all(np.isfinite(w)):
             raise ProblemDefinitionError(
                 describe("mesh: widths", "positive finite numbers", widths, "e.g. [0.5, 0.5].")

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._core.status import Status
 from freefloat.collocation import interpolation_matrix
 from freefloat.mesh import Mesh
@@ -68,23 +69,23 @@ class PhaseSolution:
 
     def normalised(self, t: np.ndarray | float) -> np.ndarray:
         """Normalised phase time ``s in [0, 1]`` of absolute times ``t``."""
-        return (np.asarray(t, dtype=float) - self.t0) / (self.tf - self.t0)
+        return (_times(t, f"phase '{self.name}': t") - self.t0) / (self.tf - self.t0)
 
     def state(self, t: np.ndarray | float) -> np.ndarray:
         """States at times ``t`` from each interval's state polynomial, shape ``(len(t), nx)``."""
-        return self.state_at(self.normalised(np.atleast_1d(t)))
+        return self.state_at(np.atleast_1d(self.normalised(t)))
 
     def control(self, t: np.ndarray | float) -> np.ndarray:
         """Controls at times ``t`` from each interval's control polynomial through its nodes."""
-        return self.control_at(self.normalised(np.atleast_1d(t)))
+        return self.control_at(np.atleast_1d(self.normalised(t)))
 
     def costate(self, t: np.ndarray | float) -> np.ndarray:
         """Costates at times ``t``, interpolated through each interval's nodes."""
-        return self._node_interpolant(self.costates, self.normalised(np.atleast_1d(t)))
+        return self._node_interpolant(self.costates, np.atleast_1d(self.normalised(t)))
 
     def state_at(self, s: np.ndarray) -> np.ndarray:
         """States at normalised times ``s``."""
-        s = np.asarray(s, dtype=float)
+        s = _times(s, f"phase '{self.name}': s")
         out = np.empty((s.size, self.states.shape[1]))
         which = self.mesh.interval_of(s)
         for k in np.unique(which):
@@ -97,7 +98,7 @@ class PhaseSolution:
 
     def control_at(self, s: np.ndarray) -> np.ndarray:
         """Controls at normalised times ``s``."""
-        return self._node_interpolant(self.controls, np.asarray(s, dtype=float))
+        return self._node_interpolant(self.controls, _times(s, f"phase '{self.name}': s"))
 
     def _node_interpolant(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:
         out = np.empty((s.size, table.shape[1]))
@@ -135,13 +136,40 @@ class Solution:
     transcription: Transcription = field(repr=False)
 
     def phase(self, name: str | int = 0) -> PhaseSolution:
-        """A phase by name or index."""
-        if isinstance(name, int):
-            return self.phases[name]
-        for p in self.phases:
-            if p.name == name:
-                return p
-        raise KeyError(f"no phase named {name!r}; phases: {[p.name for p in self.phases]}")
+        """A phase by name or index.
+
+        Raises
+        ------
+        ProblemDefinitionError
+            For an index out of range or a name no phase has; the message lists the phases.
+        """
+        n = len(self.phases)
+        if isinstance(name, int | np.integer) and not isinstance(name, bool):
+            if -n <= name < n:
+                return self.phases[name]
+        elif isinstance(name, str):
+            for p in self.phases:
+                if p.name == name:
+                    return p
+        raise ProblemDefinitionError(
+            describe(
+                "solution: phase",
+                f"a phase name in {[p.name for p in self.phases]} or an index in [{-n}, {n})",
+                name,
+                "e.g. solution.phase(0).",
+            )
+        )
+
+
+def _times(value: object, where: str) -> np.ndarray:
+    """``value`` as a float array of times, or our error naming ``where``."""
+    try:
+        times = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):  # "a", {}, ragged lists
+        raise ProblemDefinitionError(
+            describe(where, "a number or an array of numbers (times)", value, "e.g. 0.5.")
+        ) from None
+    return times
 
 
 def build_solution(transcription: Transcription, result: NLPResult) -> Solution:

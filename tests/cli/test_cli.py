@@ -102,10 +102,12 @@ def test_out_directory_that_is_not_empty_needs_force(solved, config, capsys):
 def test_force_overwrites(tmp_path, config, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "stale.txt").write_text("old")
+    (out / "summary.json").write_text('{"status": "failed"}')  # a previous run's results
+    (out / "stale.png").write_text("old")
     code = main(["solve", str(config), "--out", str(out), "--no-figures", "--quiet", "--force"])
     assert code == EXIT_SOLVED
     assert _summary(out)["status"] == "solved"
+    assert not (out / "stale.png").exists()  # one run per directory: nothing of the old one
     stdout = capsys.readouterr().out
     assert not any(PROGRESS.match(line) for line in stdout.splitlines())  # --quiet
     assert "status          solved" in stdout

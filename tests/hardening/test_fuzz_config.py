@@ -156,8 +156,9 @@ def valid_config(draw) -> dict[str, Any]:
         method["max_mesh_iterations"] = draw(st.integers(1, 1000))
     if draw(st.booleans()):
         method["initial_mesh"] = {
-            "intervals": draw(st.integers(1, 100)),
-            "degree": draw(st.integers(1, 400)),
+            # within the default max_points (5000): a larger first mesh is refused
+            "intervals": (intervals := draw(st.integers(1, 100))),
+            "degree": draw(st.integers(1, min(400, 5000 // intervals))),
         }
     data: dict[str, Any] = {"robot": robot, "task": task}
     if method:

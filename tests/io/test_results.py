@@ -14,8 +14,9 @@ import pytest
 
 from freefloat._core.errors import ConfigError
 from freefloat.io.config import load_config, parse_config
-from freefloat.io.results import dense_trajectory, prepare_directory, summary, write_data
+from freefloat.io.results import dense_trajectory, summary, write_data
 from freefloat.io.run import run_config
+from freefloat.io.rundir import check_target, results_directory
 from freefloat.io.verify_dir import load_solution, verify_directory
 from freefloat.outputs import write_results
 
@@ -47,9 +48,10 @@ def run():
 
 @pytest.fixture(scope="module")
 def directory(run, tmp_path_factory):
-    path = prepare_directory(tmp_path_factory.mktemp("results") / "seed", force=False)
-    shutil.copyfile(EXAMPLE, path / "config.toml")
-    write_data(path, run)
+    path = tmp_path_factory.mktemp("results") / "seed"
+    with results_directory(path, force=False) as staging:
+        shutil.copyfile(EXAMPLE, staging / "config.toml")
+        write_data(staging, run)
     return path
 
 
@@ -65,6 +67,7 @@ def test_data_files_are_written_atomically(directory):
         "config.toml",
         "mesh_history.json",
         "nodes.csv",
+        "run.json",
         "solution.json",
         "summary.json",
         "trajectory.csv",
@@ -193,17 +196,22 @@ def test_load_solution_of_a_directory_that_is_not_a_result(tmp_path):
         load_solution(tmp_path)
 
 
-def test_prepare_directory(tmp_path):
-    new = prepare_directory(tmp_path / "a" / "b", force=False)
-    assert new.is_dir()
-    (new / "old.txt").write_text("x")
+def test_check_target(tmp_path):
+    new = check_target(tmp_path / "a" / "b", force=False)
+    assert not new.exists()  # checked, nothing created
+    new.mkdir(parents=True)
+    (new / "summary.json").write_text("{}")
     with pytest.raises(ConfigError, match=r"--out .*: expected an empty or new directory.*--force"):
-        prepare_directory(new, force=False)
-    assert prepare_directory(new, force=True) == new
+        check_target(new, force=False)
+    assert check_target(new, force=True) == new
+    (new / "summary.json").unlink()
+    (new / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match=r"expected a freefloat results directory.*notes.txt"):
+        check_target(new, force=True)  # --force replaces results only, never other files
     file = tmp_path / "file"
     file.write_text("x")
     with pytest.raises(ConfigError, match="expected a directory, got a file"):
-        prepare_directory(file, force=True)
+        check_target(file, force=True)
 
 
 def test_write_results_without_figures_adds_the_report(run, tmp_path):

@@ -7,14 +7,16 @@ version (or nothing) in place.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from freefloat._core.errors import ConfigError
+from freefloat._core.errors import ConfigError, shorten
 
 
 @contextlib.contextmanager
@@ -51,11 +53,44 @@ def _umask() -> int:
 
 
 def _unwritable(target: Path, error: OSError) -> ConfigError:
-    reason = error.strerror or str(error)
+    fix = os_error_fix(error)
     return ConfigError(
-        f"{target}: expected a writable file, got an OS error ({reason}). "
-        "Fix: free disk space, or choose a writable --out directory."
+        f"{shorten(str(target))}: expected a writable file, got an OS error "
+        f"({os_error_reason(error)})." + (f" Fix: {fix}" if fix else "")
     )
+
+
+_FIXES = {
+    errno.ENOSPC: "free disk space, or choose an --out directory on another disk.",
+    errno.EDQUOT: "free space within your disk quota, or choose another --out directory.",
+    errno.EACCES: "choose a writable --out directory, or change its permissions.",
+    errno.EPERM: "choose a writable --out directory, or change its permissions.",
+    errno.EROFS: "choose an --out directory on a writable file system.",
+    errno.EISDIR: "a directory is in the way: remove it, or choose another --out directory.",
+    errno.ENOTDIR: "a file is in the way of a directory: choose another --out directory.",
+    errno.EEXIST: "something is in the way: remove it, or choose another --out directory.",
+    errno.ENAMETOOLONG: "choose a shorter path.",
+}
+
+
+def os_error_reason(error: OSError) -> str:
+    """The operating system's reason for ``error``, without the (possibly huge) file name."""
+    if isinstance(error, shutil.SameFileError):
+        return shorten(str(error))  # "'a' and 'b' are the same file": it has no strerror
+    if error.strerror:
+        return error.strerror
+    return shorten(str(error) or type(error).__name__)
+
+
+def os_error_fix(error: OSError) -> str | None:
+    """The fix that matches ``error``'s cause, or None when there is no better advice than the
+    reason itself (a full disk is one cause among many: "free disk space" for a permission
+    error or a named pipe sends the user the wrong way)."""
+    if isinstance(error, shutil.SameFileError):
+        return "choose an --out directory other than the folder of the input file."
+    if isinstance(error, shutil.SpecialFileError):
+        return "give a regular file, not a named pipe or a device (save it to a file first)."
+    return _FIXES.get(error.errno) if error.errno is not None else None
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

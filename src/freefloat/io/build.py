@@ -72,7 +72,7 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
     """The planning task of ``[task]`` for ``robot``."""
     t = config.task
     kwargs: dict[str, Any] = {}
-    for key in ("qf", "qd0", "qdf", "base_attitude_final", "max_base_rotation", "t0"):
+    for key in ("qf", "qd0", "qdf", "base_attitude_final", "max_base_rotation", "t0", "max_joints"):
         if key in t:
             kwargs[key] = t[key]
     if "base_attitude0" in t:
@@ -105,6 +105,14 @@ def build_setup(config: Config) -> SolveSetup:
     scheme: Scheme = (
         Gauss() if m.scheme == "gauss" else Radau(control_continuity=m.control_continuity)
     )
+    if "tolerance" in m.options:
+        # parse_config refuses it; a MethodConfig built in Python may still carry it, and
+        # get_refiner(tolerance=..., **options) would raise a bare TypeError.
+        raise ConfigError(
+            f"{config.path}:method.options.tolerance: expected a refiner option other than "
+            f"tolerance, got tolerance = {m.options['tolerance']!r}. Fix: set "
+            "MethodConfig.tolerance (tolerance = ... under [method])."
+        )
     try:
         refiner = get_refiner(m.refiner, tolerance=m.tolerance, **m.options)
         limits = Limits(
@@ -121,24 +129,15 @@ def build_setup(config: Config) -> SolveSetup:
 
 
 def _check_ipopt(config: Config) -> None:
-    """Reject an IPOPT option name or value now, naming ``file:ipopt.key``.
+    """Check the ``[ipopt]`` options of a config built in Python, naming ``file:ipopt.key``.
 
-    Without this check a misspelt option surfaces only when the first NLP solver is created,
-    after the robot and the problem were built, and without the file's name. Each option is
-    tried alone on a one-variable NLP (about a millisecond).
+    :func:`freefloat.io.config.load_config` has checked them already; a ``Config`` assembled
+    by hand has not, and would otherwise fail only when the first NLP solver is created.
     """
-    import casadi as ca
+    from freefloat.nlp.ipopt import check_option
 
-    x = ca.SX.sym("x")
     for key, value in config.ipopt.items():
         try:
-            ca.nlpsol(  # type: ignore[call-overload]
-                "probe", "ipopt", {"x": x, "f": x**2}, {"ipopt": {"sb": "yes", key: value}}
-            )
-        except RuntimeError as error:
-            reason = str(error).strip().splitlines()[-1][:200] if str(error).strip() else ""
-            raise ConfigError(
-                f"{config.path}:ipopt.{key}: expected an option name and value IPOPT accepts, "
-                f"got {key} = {value!r} ({reason}). Fix: check the name and the value type "
-                "against the IPOPT options reference (https://coin-or.github.io/Ipopt/OPTIONS.html)."
-            ) from None
+            check_option(key, value, f"{config.path}:ipopt.{key}")
+        except FreefloatError as error:
+            raise ConfigError(str(error)) from None

@@ -8,7 +8,7 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
 
     [robot]            library = "seed_two_link" | urdf = "arm.urdf" | [robot.planar] table
     [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
-                       base_attitude0, base_attitude_final, max_base_rotation
+                       base_attitude0, base_attitude_final, max_base_rotation, max_joints
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
@@ -23,8 +23,10 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -68,6 +70,7 @@ _TASK_KEYS = (
     "base_attitude0",
     "base_attitude_final",
     "max_base_rotation",
+    "max_joints",
 )
 _WEIGHT_KEYS = ("time", "effort", "base")
 _EE_KEYS = ("frame", "position", "orientation")
@@ -142,6 +145,9 @@ class Config:
     ipopt : dict
     output : dict
         ``directory`` (str or None), ``figures`` and ``animation`` (bool).
+    text : str
+        The TOML text it was parsed from: what a results directory records as ``config.toml``
+        (the file may change on disk while the run goes on).
     """
 
     path: Path
@@ -150,6 +156,7 @@ class Config:
     method: MethodConfig
     ipopt: dict[str, Any]
     output: dict[str, Any]
+    text: str = field(default="", repr=False, compare=False)
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for summary.json)."""
@@ -186,13 +193,11 @@ class Config:
                     describe("--tol", "a number in (0, 1)", tolerance, "e.g. --tol 1e-6.")
                 )
             method = MethodConfig(**{**method.__dict__, "tolerance": tolerance})
-        return Config(self.path, self.robot, self.task, method, self.ipopt, self.output)
+        return dataclasses.replace(self, method=method)
 
 
 def _refiner_fields(method: str) -> set[str]:
     """Option names of the refiner of a named method (all names if refiners are unavailable)."""
-    import dataclasses
-
     try:
         from freefloat.refinement import REFINERS  # type: ignore[attr-defined]
     except ImportError:  # pragma: no cover - refiners not available
@@ -277,6 +282,9 @@ def load_toml(text: str, path: str | Path) -> dict[str, Any]:
     return data
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
 def _check_depth(data: dict[str, Any], path: str | Path) -> None:
     """Refuse data nested deeper than :data:`MAX_DEPTH`, naming the key where it goes too deep."""
     stack: list[tuple[Any, int, str]] = [(data, 0, "")]
@@ -291,7 +299,8 @@ def _check_depth(data: dict[str, Any], path: str | Path) -> None:
         if isinstance(node, dict):
             for name, value in node.items():
                 if isinstance(value, dict | list):
-                    stack.append((value, depth + 1, f"{key}.{name}" if key else str(name)))
+                    name = name if _BARE_KEY.fullmatch(name) else f'"{name}"'
+                    stack.append((value, depth + 1, f"{key}.{name}" if key else name))
         elif isinstance(node, list):
             for i, value in enumerate(node):
                 if isinstance(value, dict | list):
@@ -321,6 +330,7 @@ def parse_config(text: str, path: str | Path = "<config>") -> Config:
         method=reader.method(reader.table(data, "method", optional=True)),
         ipopt=reader.ipopt(reader.table(data, "ipopt", optional=True)),
         output=reader.output(reader.table(data, "output", optional=True)),
+        text=text,
     )
 
 
@@ -473,7 +483,7 @@ class _Reader:
             )
         kind = given[0]
         if kind == "library":
-            return {"library": self.string(table["library"], "robot.library")}
+            return {"library": self._library(table["library"])}
         if kind == "urdf":
             urdf = Path(self.string(table["urdf"], "robot.urdf"))
             if not urdf.is_absolute():
@@ -496,6 +506,24 @@ class _Reader:
             out[key] = self.vector(planar[key], f"robot.planar.{key}")
         out["name"] = self.string(planar.get("name", "planar_robot"), "robot.planar.name")
         return {"planar": out}
+
+    def _library(self, value: Any) -> str:
+        """A library robot's name, checked here so that a sweep refuses it before any case runs
+        and a mistyped (or multi-megabyte) name is shown as an excerpt."""
+        name = self.string(value, "robot.library")
+        try:
+            from freefloat import robots
+        except ImportError:  # pragma: no cover - models not available
+            return name
+        known = robots.names()
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1) if len(name) < 1000 else []
+            hint = f" Did you mean '{close[0]}'?" if close else ""
+            raise ConfigError(
+                f"{self.where('robot.library')}: unknown robot {excerpt(name)}.{hint} "
+                f"Expected one of {list(known)} (see `freefloat robots`)."
+            )
+        return name
 
     def task(self, table: dict[str, Any]) -> dict[str, Any]:
         self.keys(table, _TASK_KEYS, "task.")
@@ -527,6 +555,9 @@ class _Reader:
             out["max_base_rotation"] = self.positive(
                 table["max_base_rotation"], "task.max_base_rotation", finite=True
             )
+        if "max_joints" in table:
+            # Only the limit's type here: the robot (built later) is checked by the task.
+            out["max_joints"] = self.integer(table["max_joints"], "task.max_joints", 1, 100_000)
         weights = self.table(table, "weights", optional=True, prefix="task.")
         self.keys(weights, _WEIGHT_KEYS, "task.weights.")
         out["weights"] = {
@@ -598,6 +629,20 @@ class _Reader:
             )
         if "degree" in mesh:
             values["degree"] = self.integer(mesh["degree"], "method.initial_mesh.degree", 1, 400)
+        defaults = MethodConfig()
+        intervals = values.get("intervals", defaults.intervals)
+        degree = values.get("degree", defaults.degree)
+        max_points = values.get("max_points", defaults.max_points)
+        if intervals * degree > max_points:
+            # The task has one phase: intervals x degree is every point the first NLP gets.
+            # Refused here, before the robot is built, rather than left to the solve driver.
+            raise self.fail(
+                "method.initial_mesh",
+                f"at most method.max_points = {max_points} collocation points (intervals x degree)",
+                f"<{intervals} x {degree} = {intervals * degree} points>",
+                "start coarse and let the refiner add points where the error needs them "
+                "(e.g. intervals = 10, degree = 4), or raise method.max_points.",
+            )
         if "derivatives" in table:
             values["derivatives"] = self.string(
                 table["derivatives"], "method.derivatives", ("nodes", "graph")
@@ -610,15 +655,30 @@ class _Reader:
         if "threads" in table:
             values["threads"] = self.integer(table["threads"], "method.threads", 1, 256)
         options = self.table(table, "options", optional=True, prefix="method.")
+        # Keys that [method] itself sets: passed on as refiner options they would collide
+        # with get_refiner's own arguments (a TypeError "got multiple values").
+        elsewhere = {
+            "tolerance": "write tolerance = ... under [method] (or use --tol).",
+            "name": "choose the refiner with refiner = ... under [method].",
+        }
+        for key in options:
+            if key in elsewhere:
+                raise self.fail(
+                    f"method.options.{key}",
+                    f"a refiner option ('{key}' belongs to [method], not [method.options])",
+                    f"<{key} = {options[key]!r}>",
+                    elsewhere[key],
+                )
         values["options"] = {k: self._option(v, f"method.options.{k}") for k, v in options.items()}
         return MethodConfig(**values)
 
     def _option(self, value: Any, key: str) -> Any:
         """A refiner option: names and flags as given, integers kept integers (``max_degree``),
         tables (``estimate = {name = ...}``) option by option, other values as numbers."""
-        if isinstance(value, bool | str) or (
-            isinstance(value, int) and not isinstance(value, bool)
-        ):
+        if isinstance(value, int) and not isinstance(value, bool):
+            self.number(value, key)  # an int beyond the float range is refused here
+            return value
+        if isinstance(value, bool | str):
             return value
         if isinstance(value, dict):
             return {k: self._option(v, f"{key}.{k}") for k, v in value.items()}
@@ -655,7 +715,10 @@ class _Reader:
         self.keys(table, _OUTPUT_KEYS, "output.")
         directory = table.get("directory")
         if directory is not None:
+            from freefloat.io.rundir import confined_directory
+
             directory = self.string(directory, "output.directory")
+            confined_directory(directory, self.where("output.directory"))
         return {
             "directory": directory,
             "figures": self.boolean(table.get("figures", True), "output.figures"),

@@ -27,7 +27,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from freefloat._core.errors import ConfigError
 from freefloat._version import __version__
 from freefloat.io.atomic import write_json, write_text
 from freefloat.io.run import Run
@@ -129,29 +128,6 @@ def _csv(header: list[str], rows: np.ndarray) -> str:
     for row in rows:
         writer.writerow([repr(float(v)) for v in row])
     return buffer.getvalue()
-
-
-def prepare_directory(directory: str | Path, *, force: bool) -> Path:
-    """Create the output directory; refuse a non-empty one unless ``force``.
-
-    Raises
-    ------
-    ConfigError
-        If it exists and is not empty (without ``force``), is a file, or cannot be created.
-    """
-    path = Path(directory)
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"--out {path}: expected a directory, got a file. Fix: choose another.")
-    if path.is_dir() and any(path.iterdir()) and not force:
-        raise ConfigError(
-            f"--out {path}: expected an empty or new directory, got one with files in it. "
-            "Fix: pass --force to overwrite, or choose another directory."
-        )
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError(f"--out {path}: cannot create it ({error.strerror}).") from None
-    return path
 
 
 def write_data(directory: Path, run: Run) -> dict[str, Path]:

@@ -7,7 +7,7 @@ import dataclasses
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +17,9 @@ from freefloat.io.build import SolveSetup, build_robot, build_setup, build_task
 from freefloat.io.config import Config
 from freefloat.models import FreeFloatingRobot
 from freefloat.planning import CostTerms, PointToPoint
+from freefloat.planning.size import estimate_cost
+from freefloat.problem import Problem
+from freefloat.transcription.derivatives import compiles, node_functions
 from freefloat.verify import Simulation, simulate
 
 
@@ -33,6 +36,8 @@ class Run:
     simulation: Simulation | None
     costs: CostTerms | None
     wall_time: float
+    signal: int | None = None
+    """The signal that interrupted the run (SIGINT or SIGTERM), if one did."""
 
 
 def method_label(config: Config) -> str:
@@ -47,6 +52,7 @@ def run_config(
     label: str | None = None,
     callback: Any = None,
     robot: FreeFloatingRobot | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Run:
     """Build the task of ``config``, solve it with its method and re-simulate the solution.
 
@@ -61,11 +67,21 @@ def run_config(
         Called with each :class:`~freefloat.MeshIteration`.
     robot : FreeFloatingRobot, optional
         Reuse an already built robot (its CasADi Functions are cached on it).
+    progress : callable, optional
+        Called with a line of text before each build phase that may take long: the node
+        derivatives of a robot the task warns about (:mod:`freefloat.planning.size`), a compile
+        to C. Default: print the lines when ``verbose`` or a ``callback`` is given (the command
+        line's progress), else nothing.
     """
     start = time.perf_counter()
     robot = build_robot(config) if robot is None else robot
     task = build_task(config, robot)
     setup = build_setup(config)
+    problem = task.problem()
+    if progress is None and (verbose or callback is not None):
+        progress = _print
+    if progress is not None:
+        _announce_builds(problem, robot, setup, progress)
 
     def report(row: MeshIteration) -> None:
         if callback is not None:
@@ -73,7 +89,7 @@ def run_config(
 
     with _watch_interrupts() as interrupted:
         result = solve(
-            task.problem(),
+            problem,
             setup.mesh,
             scheme=setup.scheme,
             refiner=setup.refiner,
@@ -88,7 +104,7 @@ def run_config(
         result = dataclasses.replace(
             result,
             status=Status.INTERRUPTED,
-            message=f"interrupted (Ctrl-C): {result.message}",
+            message=f"interrupted ({INTERRUPTS[interrupted[-1]]}): {result.message}",
         )
     simulation = costs = None
     if result.solution is not None and result.status in (
@@ -107,38 +123,80 @@ def run_config(
         simulation=simulation,
         costs=costs,
         wall_time=time.perf_counter() - start,
+        signal=interrupted[-1] if interrupted else None,
     )
 
 
+def _print(line: str) -> None:
+    print(line, flush=True)
+
+
+def _announce_builds(
+    problem: Problem, robot: FreeFloatingRobot, setup: SolveSetup, say: Callable[[str], None]
+) -> None:
+    """Say what the first mesh iteration will build before it builds it, when that is long.
+
+    The solve driver builds the node derivatives on its first mesh and prints nothing until that
+    mesh is solved: minutes of silence for a large robot. They are built here (the same Phase
+    goes on to the driver, whose caches find them), between two lines. A compile to C is only
+    announced, and left to the driver, which handles a failing compiler.
+    """
+    if setup.derivatives.method != "nodes":
+        return
+    phase = problem.phases[0]
+    cost = estimate_cost(robot.n_joints, robot.planar, points=max(1, setup.mesh.n_points))
+    if cost.slow:
+        say(f"building the node derivatives ({robot.n_joints} joints): expect {cost.summary()}")
+        begin = time.perf_counter()
+        built = node_functions(phase)
+        size = sum(f.n_instructions() for f in (built.jacobian, built.gradient, built.hessian))
+        say(f"node derivatives built: {size:,} instructions in {time.perf_counter() - begin:.1f} s")
+    if compiles(phase, setup.derivatives):
+        built = node_functions(phase)
+        size = sum(f.n_instructions() for f in (built.jacobian, built.gradient, built.hessian))
+        say(
+            f"compiling the node derivatives to C ({size:,} instructions, once per robot and "
+            "cost, then cached): minutes and GBs of memory for a large robot; "
+            "[method] jit = false skips it"
+        )
+
+
+INTERRUPTS: dict[int, str] = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}
+"""The signals that interrupt a run (and how its message names them)."""
+
+
 @contextlib.contextmanager
-def _watch_interrupts() -> Iterator[list[bool]]:
-    """Record a Ctrl-C (SIGINT) while solving, and still raise KeyboardInterrupt as usual.
+def _watch_interrupts() -> Iterator[list[int]]:
+    """Record a Ctrl-C (SIGINT) or SIGTERM while solving, and raise KeyboardInterrupt for both.
 
     Inside IPOPT, CasADi catches the KeyboardInterrupt and IPOPT ends with
     ``NonIpopt_Exception_Thrown``, which the driver reports as ``failed``; with this record the
-    run says ``interrupted`` instead (and the command line exits 130). Outside IPOPT the
-    KeyboardInterrupt propagates as before. Only the main thread can own signal handlers.
+    run says ``interrupted`` instead (and the command line exits 130, or 143 for SIGTERM).
+    Outside IPOPT the driver stops with what it has. SIGTERM (what ``kill``, ``timeout`` and
+    job schedulers send) used to end the process at once and lose the run; it now takes the same
+    path as Ctrl-C. Only the main thread can own signal handlers.
     """
-    seen: list[bool] = []
+    seen: list[int] = []
     if threading.current_thread() is not threading.main_thread():
         yield seen
         return
-    previous = signal.getsignal(signal.SIGINT)
-    if previous is None:  # a handler installed outside Python: leave it alone
-        yield seen
-        return
+    previous = {number: signal.getsignal(number) for number in INTERRUPTS}
 
     def handler(signum, frame) -> None:
-        if previous is signal.SIG_IGN:
+        before = previous[signum]
+        if before is signal.SIG_IGN:
             return
-        seen.append(True)
-        if callable(previous):
-            previous(signum, frame)  # Python's default raises KeyboardInterrupt
-            return
+        seen.append(signum)
+        if callable(before):
+            before(signum, frame)  # Python's default SIGINT handler raises KeyboardInterrupt
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGINT, handler)
+    for number, before in previous.items():
+        if before is not None:  # None: a handler installed outside Python; leave it alone
+            signal.signal(number, handler)
     try:
         yield seen
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, before in previous.items():
+            if before is not None:
+                signal.signal(number, before)

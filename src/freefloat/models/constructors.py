@@ -94,6 +94,23 @@ def planar_chain(
         tip of link n. The base frame is at the base CoM.
     """
     lists = {"masses": masses, "inertias": inertias, "a": a, "b": b}
+    for key, value in lists.items():
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):  # None, "ab", [1, "x"], ragged rows
+            array = np.array(np.nan)
+        # None in a list becomes NaN under dtype=float: finite numbers only.
+        if array.ndim != 1 or isinstance(value, str | bytes) or not np.isfinite(array).all():
+            raise ModelError(
+                describe(
+                    f"planar_chain: {key}",
+                    "a sequence of finite numbers, base first",
+                    value,
+                    "e.g. masses=[40, 4, 3] for a base and two links.",
+                )
+            )
+        lists[key] = [float(v) for v in array]
+    masses, inertias, a, b = lists["masses"], lists["inertias"], lists["a"], lists["b"]
     sizes = {key: len(value) for key, value in lists.items()}
     if len(set(sizes.values())) != 1 or sizes["masses"] < 2:
         raise ModelError(

@@ -61,7 +61,23 @@ class FreeFloatingRobot:
     def __post_init__(self) -> None:
         if not isinstance(self.tree, KinematicTree):
             raise ModelError(describe("tree", "a KinematicTree", self.tree))
-        object.__setattr__(self, "end_effectors", tuple(self.end_effectors))
+        if not isinstance(self.name, str):  # it becomes part of every CasADi Function name
+            raise ModelError(describe("robot name", "a string", self.name, 'e.g. name="my_arm".'))
+        effectors = self.end_effectors
+        if isinstance(effectors, str):  # one frame, not its letters
+            effectors = (effectors,)
+        try:
+            effectors = tuple(effectors)
+        except TypeError:
+            raise ModelError(
+                describe(
+                    "end_effectors",
+                    "a sequence of frame names",
+                    effectors,
+                    'e.g. end_effectors=("end_effector",).',
+                )
+            ) from None
+        object.__setattr__(self, "end_effectors", effectors)
         object.__setattr__(self, "planar", bool(self.planar))
         for frame in self.end_effectors:
             try:

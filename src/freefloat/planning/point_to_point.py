@@ -13,15 +13,18 @@ where ``w0`` is the base angular velocity under zero total momentum.
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.models import FreeFloatingRobot
+from freefloat.planning.size import MAX_JOINTS, check_size
 from freefloat.problem import (
     BoundaryConstraint,
     Control,
@@ -95,6 +98,48 @@ class EndEffectorTarget:
     orientation: Sequence | np.ndarray | float | None = None
 
 
+def _is_real(value: object) -> bool:
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _floats(value: object, where: str, what: str, *, flat: bool = True) -> np.ndarray:
+    """``value`` as a float array (flattened unless ``flat`` is false), or our error."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):  # "ab", None inside a list, ragged rows
+        raise ProblemDefinitionError(
+            describe(where, f"numbers ({what})", value, "give numbers.")
+        ) from None
+    if not np.all(np.isfinite(array)):
+        raise ProblemDefinitionError(describe(where, "finite numbers", array.tolist()))
+    return np.atleast_1d(array).reshape(-1) if flat else array
+
+
+def _check_times(tf: object, t0: object) -> None:
+    """``tf`` a number or ``(lower, upper)``, ``t0`` a finite number; else our error.
+
+    Checked up front: a string or a 1-tuple reached an IndexError in the guess.
+    """
+    if not (_is_real(t0) and math.isfinite(t0)):  # type: ignore[arg-type]
+        raise ProblemDefinitionError(
+            describe("task: t0", "a finite initial time (s)", t0, "e.g. t0=0.0.")
+        )
+    expected = "a final time (s) or bounds (lower, upper) on it"
+    if _is_real(tf):
+        pair = [tf]
+    elif isinstance(tf, str | bytes) or not isinstance(tf, Sequence | np.ndarray):
+        raise ProblemDefinitionError(describe("task: tf", expected, tf, "e.g. tf=5.0."))
+    else:
+        pair = list(tf)
+        if len(pair) != 2:
+            raise ProblemDefinitionError(
+                describe("task: tf", expected, tf, "e.g. tf=(1.0, 20.0) for a free final time.")
+            )
+    if not all(_is_real(v) and not math.isnan(v) for v in pair):  # type: ignore[arg-type]
+        raise ProblemDefinitionError(describe("task: tf", expected, tf, "give numbers."))
+
+
 @dataclass(frozen=True)
 class CostTerms:
     """The three unweighted cost terms of a solution (the paper's J1, J2, J3)."""
@@ -136,6 +181,10 @@ class PointToPoint:
         Initial base attitude (default identity / 0).
     name : str
         Phase name.
+    max_joints : int
+        Largest robot accepted (default :data:`freefloat.planning.size.MAX_JOINTS`): the cost
+        grows as joints squared, a robot above it is refused with the estimate, and one expected
+        to be slow is warned about (:func:`freefloat.planning.size.check_size`).
     """
 
     robot: FreeFloatingRobot
@@ -154,6 +203,7 @@ class PointToPoint:
     max_base_rotation: float | None = None
     base_attitude0: ArrayLike | None = None
     name: str = "motion"
+    max_joints: int = MAX_JOINTS
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, FreeFloatingRobot):
@@ -165,9 +215,34 @@ class PointToPoint:
                     "use ff.robots.seed_two_link() or ff.robots.from_urdf(path).",
                 )
             )
+        # Before anything symbolic is built: a robot too large is refused at no cost.
+        check_size(self.robot, self.max_joints)
         if not isinstance(self.weights, Weights):
             raise ProblemDefinitionError(
                 describe("task: weights", "a Weights", self.weights, "use Weights(time=...).")
+            )
+        if self.q0 is None:
+            raise ProblemDefinitionError(
+                describe("task: q0", "the initial joint positions", None, "give q0=[...].")
+            )
+        _check_times(self.tf, self.t0)
+        if self.end_effector is not None and not isinstance(self.end_effector, EndEffectorTarget):
+            raise ProblemDefinitionError(
+                describe(
+                    "task: end_effector",
+                    "an EndEffectorTarget",
+                    self.end_effector,
+                    'use EndEffectorTarget("end_effector", position=[x, y]).',
+                )
+            )
+        if self.max_base_rotation is not None and not _is_real(self.max_base_rotation):
+            raise ProblemDefinitionError(
+                describe(
+                    "task: max_base_rotation",
+                    "an angle in (0, pi] rad",
+                    self.max_base_rotation,
+                    "e.g. 0.1.",
+                )
             )
         if self.qf is None and self.end_effector is None:
             raise ProblemDefinitionError(
@@ -234,6 +309,16 @@ class PointToPoint:
             raise ProblemDefinitionError(
                 describe(f"task: {name}", "a pair (lower, upper)", bounds, "e.g. (-1.0, 1.0).")
             ) from None
+        for side, value in (("lower", lo), ("upper", hi)):
+            if value is None:  # _vector would read None as zeros: torques fixed at 0
+                raise ProblemDefinitionError(
+                    describe(
+                        f"task: {name} ({side})",
+                        "a number or one number per joint",
+                        None,
+                        "use -math.inf or math.inf for an open side.",
+                    )
+                )
         lower, upper = self._vector(lo, f"{name} (lower)"), self._vector(hi, f"{name} (upper)")
         bad = np.nonzero(lower > upper)[0]
         if bad.size:
@@ -344,10 +429,20 @@ class PointToPoint:
     def _attitude0(self) -> np.ndarray:
         if self.robot.planar:
             value = 0.0 if self.base_attitude0 is None else self.base_attitude0
-            return np.atleast_1d(np.asarray(value, dtype=float))[:1]
+            angle = _floats(value, "task: base_attitude0", "the base angle about z (rad)")
+            if angle.size != 1:  # [1, 2, 3] was cut to its first entry
+                raise ProblemDefinitionError(
+                    describe(
+                        "task: base_attitude0",
+                        "one angle about z (planar robot), rad",
+                        angle.tolist(),
+                        "give a single number.",
+                    )
+                )
+            return angle
         if self.base_attitude0 is None:
             return np.array([0.0, 0.0, 0.0, 1.0])
-        quat = np.asarray(self.base_attitude0, dtype=float).reshape(-1)
+        quat = _floats(self.base_attitude0, "task: base_attitude0", "a unit quaternion")
         if quat.shape != (4,) or not math.isclose(float(np.linalg.norm(quat)), 1.0, rel_tol=1e-9):
             raise ProblemDefinitionError(
                 describe(
@@ -373,7 +468,7 @@ class PointToPoint:
             )
         if self.end_effector is not None:
             target = self.end_effector
-            position = np.asarray(target.position, dtype=float).reshape(-1)
+            position = _floats(target.position, "task: end_effector.position", "coordinates")
             if position.shape != (robot.position_dim,):
                 raise ProblemDefinitionError(
                     describe(
@@ -395,7 +490,9 @@ class PointToPoint:
             if target.orientation is not None:
                 boundary.append(self._orientation_constraint(target))
         if self.base_attitude_final is not None:
-            final = np.atleast_1d(np.asarray(self.base_attitude_final, dtype=float)).reshape(-1)
+            final = _floats(
+                self.base_attitude_final, "task: base_attitude_final", "a base attitude"
+            )
             if final.shape != (robot.attitude_dim,):
                 raise ProblemDefinitionError(
                     describe(
@@ -470,13 +567,25 @@ class PointToPoint:
         robot, n = self.robot, self.n_joints
         orientation = robot.functions.frame_orientation(target.frame)
         if robot.planar:
-            angle = float(np.asarray(target.orientation, dtype=float).reshape(-1)[0])
+            angles = _floats(target.orientation, "task: end_effector.orientation", "an angle")
+            if angles.size != 1:  # a matrix was cut to its first entry
+                raise ProblemDefinitionError(
+                    describe(
+                        "task: end_effector.orientation",
+                        "the frame's angle about z (planar robot), rad",
+                        angles.tolist(),
+                        "give a single number.",
+                    )
+                )
+            angle = float(angles[0])
             return BoundaryConstraint(
                 "end_effector_orientation",
                 lambda t0, x0, tf, xf, p: ca.sin(orientation(xf[0:n], xf[2 * n :]) - angle),
                 0.0,
             )
-        wanted = np.asarray(target.orientation, dtype=float)
+        wanted = _floats(
+            target.orientation, "task: end_effector.orientation", "a matrix", flat=False
+        )
         if wanted.shape != (3, 3) or not np.allclose(wanted.T @ wanted, np.eye(3), atol=1e-9):
             raise ProblemDefinitionError(
                 describe(
@@ -494,9 +603,10 @@ class PointToPoint:
         return BoundaryConstraint("end_effector_orientation", misalignment, 3.0)
 
     def _guess(self, q0: np.ndarray, qf: np.ndarray | None, att0: np.ndarray) -> Guess:
-        lo = self.tf if isinstance(self.tf, int | float) else self.tf[0]
-        hi = self.tf if isinstance(self.tf, int | float) else self.tf[1]
-        tf = float(lo) if lo == hi else float(min(max(10.0, lo), hi))
+        # A number or a pair of numbers: checked by _check_times (numpy scalars included).
+        given: Any = self.tf
+        lo, hi = (float(given), float(given)) if _is_real(given) else (float(v) for v in given)
+        tf = lo if lo == hi else min(max(10.0, lo), hi)
         if not tf > self.t0:  # else the guess's times decrease, a message about no user input
             raise ProblemDefinitionError(
                 describe(

@@ -45,6 +45,20 @@ DPI = 110
 FIGSIZE = (8.0, 4.6)
 
 
+def plain_text(text: object) -> str:
+    """``text`` as matplotlib draws it literally: never parsed as mathtext, never hidden.
+
+    Joint, robot and method names are data (a URDF may name a joint ``a$b`` or ``$\\x$``), but
+    matplotlib parses any string holding two unescaped ``$`` as mathtext: ``$\\x$`` then fails
+    when the figure is drawn (ValueError: Unknown symbol) and ``j_1$, j_2$`` renders a subscript.
+    ``\\$`` is a literal dollar sign to matplotlib, so every ``$`` is escaped; the rest of the
+    mathtext specials (``_ ^ \\ { }``) mean nothing outside ``$...$``. A legend also skips
+    labels that start with ``_``; a zero-width space in front keeps them.
+    """
+    escaped = str(text).replace("$", r"\$")
+    return "\u200b" + escaped if escaped.startswith("_") else escaped
+
+
 def color(i: int) -> str:
     """Colour of joint (or series) ``i``."""
     return COLORS[i % len(COLORS)]

@@ -23,7 +23,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.io.atomic import atomic_open
-from freefloat.plotting._style import ResultLike, color, phase_of
+from freefloat.plotting._style import ResultLike, color, phase_of, plain_text
 from freefloat.plotting.trajectory import base_motion
 
 _OVERSAMPLE = 8  # attitude quadrature points per frame interval
@@ -225,7 +225,7 @@ def _render(scene: _Scene, time: np.ndarray, robot: Any, tf: float) -> list:
             ax.set_title(f"{names[view[0]]}-{names[view[1]]} projection", fontsize=8)
         drawers.append(_ViewArtists(ax, scene, view))
     stamp = fig.text(0.02, 0.975, "", fontsize=9, va="top", family="monospace", animated=True)
-    fig.suptitle(robot.name, fontsize=9, x=0.98, ha="right")
+    fig.suptitle(plain_text(robot.name), fontsize=9, x=0.98, ha="right")
     # Blitting: draw the static part (axes, ticks, the end-effector path) once, then per frame
     # restore it and draw only the moving artists. Text layout is most of a full redraw.
     canvas.draw()

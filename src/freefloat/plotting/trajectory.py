@@ -36,6 +36,7 @@ from freefloat.plotting._style import (
     method_style,
     new_figure,
     phase_of,
+    plain_text,
     save_png,
     series,
 )
@@ -221,7 +222,7 @@ def _plot_errors(result, task, simulation, path, tolerance, compare, label, *, r
                 label=_series_label(task, j, name, len(items)),
             )
         largest = float(np.nanmax(errors, initial=0.0))
-        worst.append(f"{name} {largest:.3g}" if len(items) > 1 else f"{largest:.3g}")
+        worst.append(f"{plain_text(name)} {largest:.3g}" if len(items) > 1 else f"{largest:.3g}")
     if tolerance is not None:
         tol = _positive(tolerance, "tolerance")
         ax.axhline(tol, color="k", linestyle="--", lw=1.0, label=f"tolerance {tol:g}")
@@ -333,7 +334,7 @@ def plot_base_attitude(
         motion = base_motion(item, task, sim)
         sources.add(motion.source)
         style = method_style(m)
-        suffix = f", {name}" if len(items) > 1 else ""
+        suffix = f", {plain_text(name)}" if len(items) > 1 else ""
         if motion.planar:
             ax.plot(
                 motion.time,
@@ -486,7 +487,7 @@ def _controls_by_interval(phase: PhaseSolution) -> tuple[np.ndarray, np.ndarray]
 def _series_label(task: Any, j: int, method: str, count: int, symbol: str = "") -> str:
     joint = task.robot.joint_names[j]
     text = f"{symbol} {joint}".strip() if symbol else joint
-    return f"{text}, {method}" if count > 1 else text
+    return plain_text(f"{text}, {method}" if count > 1 else text)
 
 
 def _mesh_text(items: list[tuple[str, Any]]) -> str:
@@ -494,7 +495,7 @@ def _mesh_text(items: list[tuple[str, Any]]) -> str:
     for m, (name, item) in enumerate(items):
         phase = phase_of(item, f"compare[{name!r}]" if m else "result")
         parts.append(
-            f"{name}: {phase.time.size} state points, {phase.mesh.n_intervals} interval"
+            f"{plain_text(name)}: {phase.time.size} state points, {phase.mesh.n_intervals} interval"
             + ("s" if phase.mesh.n_intervals != 1 else "")
         )
     return "; ".join(parts)
@@ -512,7 +513,7 @@ def _draw_breakpoints(ax: Any, phase: PhaseSolution, items: list[tuple[str, Any]
     if inner.size == 0:
         return
     times = phase.t0 + (phase.tf - phase.t0) * inner
-    text = "mesh breakpoints" + (f" ({items[0][0]})" if len(items) > 1 else "")
+    text = "mesh breakpoints" + (f" ({plain_text(items[0][0])})" if len(items) > 1 else "")
     for i, t in enumerate(times):
         ax.axvline(t, color="0.6", lw=0.6, ls=":", zorder=0, label=text if i == 0 else None)
 

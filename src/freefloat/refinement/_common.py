@@ -105,7 +105,11 @@ def check_degree(owner: str, name: str, value: object, low: int = 1) -> None:
 def check_positive(owner: str, name: str, value: object, upper: float = math.inf) -> None:
     """Raise unless ``value`` is a number in ``(0, upper)``."""
     ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if not ok or not 0 < float(value) < upper:  # type: ignore[arg-type]
+    try:
+        number = float(value) if ok else math.nan  # type: ignore[arg-type]
+    except OverflowError:  # an int of 309 digits or more
+        number = math.nan
+    if not 0 < number < upper:
         raise ProblemDefinitionError(
             describe(f"{owner}: {name}", f"a number in (0, {upper:g})", value, "see the docs.")
         )

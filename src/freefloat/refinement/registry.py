@@ -41,8 +41,12 @@ def _suggest(name: str, choices: list[str]) -> str:
     return f"{hint}choose one of {choices}."
 
 
-def get_estimate(name: str | ErrorEstimate, **options: Any) -> ErrorEstimate:
-    """An error estimate by name (``"midpoint-residual"``, ``"integration-error"``)."""
+def get_estimate(name: str | ErrorEstimate, /, **options: Any) -> ErrorEstimate:
+    """An error estimate by name (``"midpoint-residual"``, ``"integration-error"``).
+
+    ``name`` is positional-only, so that an option called ``name`` is reported as an unknown
+    option rather than a ``TypeError`` ("got multiple values for argument").
+    """
     if isinstance(name, ErrorEstimate) and not isinstance(name, str):
         return name
     if not isinstance(name, str):
@@ -57,14 +61,15 @@ def get_estimate(name: str | ErrorEstimate, **options: Any) -> ErrorEstimate:
     return _construct(ESTIMATES[key], f"estimate '{key}'", options)
 
 
-def get_refiner(name: str, **options: Any) -> Refiner:
+def get_refiner(name: str, /, **options: Any) -> Refiner:
     """A refiner by name, with its options as keywords.
 
     Parameters
     ----------
     name : str
         One of :data:`REFINERS` (case, ``_`` and ``-`` do not matter); ``"default"`` gives
-        :data:`DEFAULT_REFINER`.
+        :data:`DEFAULT_REFINER`. Positional-only: ``get_refiner("hp-adaptive", **{"name": 1})``
+        reports ``name`` as an unknown option instead of raising a ``TypeError``.
     **options
         Fields of the refiner (``tolerance=1e-6``, ``max_degree=12``, ...). ``estimate`` may be
         a name, a mapping ``{"name": ..., **options}`` or an :class:`ErrorEstimate`.

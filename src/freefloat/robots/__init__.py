@@ -36,14 +36,14 @@ def names() -> tuple[str, ...]:
 
 def get(name: str) -> FreeFloatingRobot:
     """A library robot by name (see :func:`names`)."""
-    if name not in LIBRARY:
+    if not isinstance(name, str) or name not in LIBRARY:  # a list is unhashable: TypeError
         raise ModelError(describe("robot name", f"one of {list(LIBRARY)}", repr(name)))
     return LIBRARY[name]()
 
 
 def urdf_path(name: str) -> Path:
     """Path of the shipped URDF file of a library robot."""
-    if name not in LIBRARY:
+    if not isinstance(name, str) or name not in LIBRARY:
         raise ModelError(describe("robot name", f"one of {list(LIBRARY)}", repr(name)))
     return DATA / f"{name}.urdf"
 

@@ -19,7 +19,9 @@ An optional, freefloat-specific ``<freefloat planar="true" end_effectors="a b"/>
 
 from __future__ import annotations
 
+import codecs
 import math
+import os
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -28,13 +30,25 @@ from typing import Literal
 
 import numpy as np
 
-from freefloat._core.errors import ModelError, describe
+from freefloat._core.errors import ModelError, describe, shorten
 from freefloat.models.constructors import combine_bodies
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
 from freefloat.models.tree import Body, Frame, Joint, Placement
 
 _DECLARATION = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+_ENCODING = re.compile(rb"""\s*<\?xml[^>]*?\sencoding\s*=\s*["']([A-Za-z0-9._-]{1,40})["']""")
+# Byte-order marks, UTF-32 before UTF-16 (FF FE 00 00 starts like FF FE), and the first bytes
+# of "<?" in UTF-16 without one (XML 1.0, appendix F).
+_BOMS = (
+    (b"\xef\xbb\xbf", "utf-8-sig"),
+    (b"\xff\xfe\x00\x00", "utf-32"),
+    (b"\x00\x00\xfe\xff", "utf-32"),
+    (b"\xff\xfe", "utf-16"),
+    (b"\xfe\xff", "utf-16"),
+    (b"<\x00?\x00", "utf-16-le"),
+    (b"\x00<\x00?", "utf-16-be"),
+)
 
 
 @dataclass
@@ -84,25 +98,107 @@ def from_urdf(
         non-positive-definite inertia, a closed loop, an unsupported joint type, unknown link
         names; the message names the file and the link or joint.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise ModelError(
+            describe(
+                "URDF path",
+                "a path (str or pathlib.Path)",
+                type(path).__name__,
+                'e.g. from_urdf("arm.urdf").',
+            )
+        )
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ModelError(describe("URDF path", "a readable file", str(path), str(error))) from None
+        data = path.read_bytes()
+    except (OSError, ValueError) as error:  # ValueError: a NUL byte in the path
+        # strerror, not str(error): that repeats the path, which may be megabytes long.
+        reason = getattr(error, "strerror", None) or shorten(str(error), 80)
+        raise ModelError(
+            describe(
+                "URDF path", "a readable file", f"{shorten(str(path))} ({reason})", "check it."
+            )
+        ) from None
     return from_urdf_string(
-        text, planar=planar, name=name, end_effectors=end_effectors, where=str(path)
+        decode_xml(data, str(path)),
+        planar=planar,
+        name=name,
+        end_effectors=end_effectors,
+        where=str(path),
     )
 
 
+def decode_xml(data: bytes, where: str = "URDF") -> str:
+    """The text of an XML file, decoded as the file says: byte-order mark, XML declaration, or
+    UTF-8 (the XML default).
+
+    :func:`xml.etree.ElementTree.fromstring` ignores the declared encoding of a ``str``, so the
+    bytes are decoded here; UTF-8 with a byte-order mark, UTF-16/32 (with a mark, or without one
+    when the file starts with ``<?``) and any encoding Python knows, declared as in
+    ``<?xml version="1.0" encoding="ISO-8859-1"?>``, are read.
+
+    Raises
+    ------
+    ModelError
+        Naming ``where``, for an unknown declared encoding or bytes that are not in the encoding
+        (the line of the first bad byte is given).
+    """
+    encoding, declared = "utf-8", False
+    for mark, name in _BOMS:
+        if data.startswith(mark):
+            encoding = name
+            break
+    else:
+        match = _ENCODING.match(data)
+        if match is not None:
+            encoding, declared = match.group(1).decode("ascii"), True
+            try:
+                codecs.lookup(encoding)
+            except LookupError:
+                raise ModelError(
+                    describe(
+                        f"{where}, XML declaration",
+                        "an encoding Python knows (UTF-8, ISO-8859-1, UTF-16, ...)",
+                        f"encoding={encoding!r}",
+                        'save the file as UTF-8 and declare encoding="UTF-8".',
+                    )
+                ) from None
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError as error:
+        at = f"byte 0x{data[error.start]:02x} at offset {error.start}"
+        if encoding.lower().replace("_", "-") in ("utf-8", "utf8", "utf-8-sig"):
+            line = data.count(b"\n", 0, error.start) + 1
+            at += f" (line {line})"
+        what = f"{encoding} text (as its XML declaration says)" if declared else "UTF-8 text"
+        raise ModelError(
+            describe(
+                where,
+                what if declared or encoding != "utf-8" else what + " or a declared encoding",
+                at,
+                "save the file as UTF-8, or declare its encoding, e.g. "
+                '<?xml version="1.0" encoding="ISO-8859-1"?>.',
+            )
+        ) from None
+
+
 def from_urdf_string(
-    text: str,
+    text: str | bytes,
     *,
     planar: bool | None = None,
     name: str | None = None,
     end_effectors: tuple[str, ...] | None = None,
     where: str = "URDF",
 ) -> FreeFloatingRobot:
-    """Same as :func:`from_urdf` for URDF text; ``where`` prefixes error messages."""
+    """Same as :func:`from_urdf` for URDF text; ``where`` prefixes error messages.
+
+    ``text`` may also be the file's bytes, decoded by :func:`decode_xml`.
+    """
+    if isinstance(text, bytes | bytearray):
+        text = decode_xml(bytes(text), where)
+    if not isinstance(text, str):
+        raise ModelError(
+            describe(where, "URDF text (str) or bytes", type(text).__name__, "read the file first.")
+        )
     match = _DECLARATION.search(text)
     if match:
         line = text.count("\n", 0, match.start()) + 1

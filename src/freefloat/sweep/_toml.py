@@ -9,13 +9,23 @@ library has no TOML writer and this avoids a dependency.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from collections.abc import Mapping
 from typing import Any
 
-_BARE = re.compile(r"^[A-Za-z0-9_-]+$")
+from freefloat._core.errors import excerpt
+
+_BARE = re.compile(r"[A-Za-z0-9_-]+")
+_ESCAPES = {
+    '"': '\\"',
+    "\\": "\\\\",
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
 
 
 def dumps(data: Mapping[str, Any]) -> str:
@@ -42,7 +52,33 @@ def _table(data: Mapping[str, Any], prefix: list[str], lines: list[str]) -> None
 
 
 def _key(key: str) -> str:
-    return key if _BARE.match(key) else json.dumps(key)
+    # fullmatch: re's "$" also matches before a final newline, and "a\n" is no bare key.
+    return key if _BARE.fullmatch(key) else _string(key)
+
+
+def _string(text: str) -> str:
+    """A TOML basic string.
+
+    Not ``json.dumps``: JSON writes a character outside the Basic Multilingual Plane (an emoji
+    in a robot name or a URDF path) as a surrogate pair ``\\ud83d\\ude00``, which TOML refuses.
+    Here quotes, backslashes and control characters are escaped and every other character is
+    written as itself (the file is UTF-8). A lone surrogate cannot be written to UTF-8 at all.
+    """
+    out = []
+    for char in text:
+        code = ord(char)
+        if char in _ESCAPES:
+            out.append(_ESCAPES[char])
+        elif code < 0x20 or code == 0x7F:
+            out.append(f"\\u{code:04x}")
+        elif 0xD800 <= code <= 0xDFFF:
+            raise TypeError(
+                f"TOML cannot hold the string {excerpt(text)}: it holds a lone surrogate "
+                f"U+{code:04X}, which is no Unicode character"
+            )
+        else:
+            out.append(char)
+    return '"' + "".join(out) + '"'
 
 
 def _value(value: Any) -> str:
@@ -57,10 +93,9 @@ def _value(value: Any) -> str:
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, str):
-        # A JSON string is a TOML basic string: the same escapes (\" \\ \n \uXXXX ...).
-        return json.dumps(value)
+        return _string(value)
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     if isinstance(value, Mapping):
         return "{" + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + "}"
-    raise TypeError(f"TOML cannot hold {type(value).__name__} value {value!r}")
+    raise TypeError(f"TOML cannot hold {type(value).__name__} value {excerpt(value)}")

@@ -19,9 +19,13 @@ EXIT_SOLVED, EXIT_NOT_SOLVED = 0, 1
 def run_command(args: Namespace) -> int:
     """Run ``freefloat sweep`` with parsed ``args``; return the exit code."""
     from freefloat.sweep.figures import heatmap_axes, write_heatmaps
-    from freefloat.sweep.runner import output_directory, run_sweep
+    from freefloat.sweep.runner import output_directory, run_sweep, scheduler_address
     from freefloat.sweep.spec import load_sweep
 
+    if args.scheduler is not None:
+        # Before the sweep file is read and the output directory made: a typo in the address
+        # would otherwise surface only after the connection attempt times out.
+        scheduler_address(args.scheduler)
     if args.scheduler and args.workers is not None:
         raise ConfigError(
             "--workers: the cluster at --scheduler has its own workers. "
@@ -59,6 +63,7 @@ def run_command(args: Namespace) -> int:
         figures=True if args.figures else None,
         retry_failed=args.retry_failed,
         limit=args.max_cases,
+        force=args.force,
         progress=not args.quiet,
     )
     files = dict(result.files)

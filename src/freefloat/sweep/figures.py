@@ -51,6 +51,7 @@ def write_heatmaps(
     directory: str | Path, rows: Sequence[Mapping[str, Any]], axes: tuple[str, str], title: str = ""
 ) -> dict[str, Path]:
     """Draw one heat map per quantity of :data:`HEATMAPS`; return the files by quantity."""
+    from freefloat.plotting._style import plain_text
     from freefloat.plotting.heatmap import plot_heatmap
 
     x_column, y_column = axes
@@ -67,10 +68,11 @@ def write_heatmaps(
             [float(r[y_column]) for r in rows],
             values,
             Path(directory) / name,
-            xlabel=x_column,
-            ylabel=y_column,
+            # Column and file names are data, not mathtext (a sweep file may be "a$b$.toml").
+            xlabel=plain_text(x_column),
+            ylabel=plain_text(y_column),
             label=label,
-            title=title or None,
+            title=plain_text(title) if title else None,
         )
     return files
 

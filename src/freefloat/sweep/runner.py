@@ -22,7 +22,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import shutil
+import re
 import time
 import uuid
 from collections.abc import Callable, Generator, Iterator, Sequence
@@ -30,8 +30,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from freefloat._core.errors import ConfigError
+from freefloat._core.errors import ConfigError, describe, excerpt
 from freefloat.io.atomic import write_json
+from freefloat.io.rundir import copy_file
 from freefloat.sweep.progress import Progress, default_stream
 from freefloat.sweep.spec import Case, Sweep
 from freefloat.sweep.table import TableWriter
@@ -110,6 +111,7 @@ def run_sweep(
     figures: bool | None = None,
     retry_failed: bool = False,
     limit: int | None = None,
+    force: bool = False,
     progress: bool | TextIO | None = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
     task: Task = run_case,
@@ -135,6 +137,9 @@ def run_sweep(
         Solve again the finished cases whose status is not ``solved``.
     limit : int, optional
         Run at most this many of the unfinished cases (a trial run; re-run for the rest).
+    force : bool
+        Run into a directory that holds another sweep (or other files): this sweep's spec and
+        table replace the ones there; finished case directories of identical cases are reused.
     progress : bool or file
         Print the progress line (to standard error, or to the given stream).
     on_row : callable, optional
@@ -160,7 +165,9 @@ def run_sweep(
         raise ConfigError(f"--workers: expected an integer >= 1, got {workers!r}. Fix: e.g. 2.")
     if limit is not None and (isinstance(limit, bool) or not int(limit) == limit >= 0):
         raise ConfigError(f"--max-cases: expected an integer >= 0, got {limit!r}. Fix: e.g. 5.")
-    out = _prepare(output_directory(sweep, directory), sweep)
+    if isinstance(client, str):
+        scheduler_address(client)  # refused before the output directory is created
+    out = _prepare(output_directory(sweep, directory), sweep, force)
     draw = sweep.output.get("figures", False) if figures is None else figures
     table = TableWriter(out, sweep.columns)
     skipped: list[str] = []
@@ -204,18 +211,25 @@ def run_sweep(
     )
 
 
-def _prepare(out: Path, sweep: Sweep) -> Path:
-    """Create the output directory with a copy of the sweep file and its list of cases."""
+def _prepare(out: Path, sweep: Sweep, force: bool = False) -> Path:
+    """Create the output directory with a copy of the sweep file and its list of cases.
+
+    A directory holds one sweep: running the same sweep again (the same cases) resumes it;
+    another sweep, or a directory with other files, is refused unless ``force``, so that the
+    first sweep's spec and table are not silently replaced.
+    """
     out = out.absolute()  # workers may run elsewhere (another cwd, another machine)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: expected a directory, got a file. Fix: choose another.")
+    if not force:
+        _check_same_sweep(out, sweep)
     try:
         (out / CASES_DIR).mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ConfigError(f"--out {out}: cannot create it ({error.strerror}).") from None
     copy = out / "sweep.toml"
     if sweep.path.is_file() and not (copy.exists() and copy.samefile(sweep.path)):
-        shutil.copyfile(sweep.path, copy)
+        copy_file(sweep.path, out, "sweep.toml")  # a fresh file: never through a planted link
     from freefloat.io.results import versions
 
     write_json(
@@ -237,6 +251,42 @@ def _prepare(out: Path, sweep: Sweep) -> Path:
         },
     )
     return out
+
+
+def _check_same_sweep(out: Path, sweep: Sweep) -> None:
+    """Refuse to run ``sweep`` into a directory that holds another sweep or other files."""
+    import json
+
+    try:
+        entries = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    except OSError as error:
+        raise ConfigError(f"--out {out}: cannot be read ({error.strerror}).") from None
+    if not entries:
+        return
+    fix = "Fix: choose another --out, or pass --force to make this sweep the directory's sweep"
+    try:
+        recorded = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
+        cases = [c["case"] for c in recorded["cases"]]
+        columns = list(recorded["columns"])
+    except FileNotFoundError:
+        shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+        raise ConfigError(
+            f"--out {out}: expected an empty directory or one of this sweep's, got a directory "
+            f"with other files ({shown}). {fix} (nothing there is deleted)."
+        ) from None
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ConfigError(
+            f"--out {out}: its sweep.json is unreadable, so it cannot be told whether it holds "
+            f"this sweep. {fix} (its table and spec are replaced)."
+        ) from None
+    if cases == [c.id for c in sweep.cases] and columns == list(sweep.columns):
+        return
+    common = len(set(cases) & {c.id for c in sweep.cases})
+    raise ConfigError(
+        f"--out {out}: expected this sweep's directory ({len(sweep.cases)} cases) to resume, got "
+        f"another sweep's ({recorded.get('file')!r}, {len(cases)} cases, {common} in common). "
+        f"{fix} (its table and spec are replaced; finished cases in common are reused)."
+    )
 
 
 def _payload(case: Case, out: Path, figures: bool, rerun: bool) -> dict[str, Any]:
@@ -333,16 +383,69 @@ def local_cluster_options(n_workers: int) -> dict[str, Any]:
     }
 
 
+_ADDRESS = re.compile(
+    r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9._-]*[A-Za-z0-9])?):(\d{1,5})"
+)
+
+
+def scheduler_address(address: object) -> str:
+    """``address`` as ``tcp://HOST:PORT``, checked before any connection is tried.
+
+    Dask answers a wrong address late or obscurely: ``tcp://host:99999`` and ``tcp://:8786``
+    time out after ``connect_timeout``, ``tcp://host:abc`` raises a bare ValueError,
+    ``ucx://`` a TypeError without UCX installed, ``http://`` names Dask's schemes. A sweep
+    talks to a plain ``dask scheduler``, which listens on TCP; a ``tls://`` cluster needs a
+    security configuration, so connect a :class:`distributed.Client` to it yourself and pass
+    that client.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``--scheduler`` for anything but ``[tcp://]HOST:PORT`` with a port in 1..65535.
+    """
+    expected = "a Dask scheduler address tcp://HOST:PORT (PORT in 1..65535)"
+    fix = "give the address `dask scheduler` prints, e.g. tcp://127.0.0.1:8786."
+    if not isinstance(address, str):
+        raise ConfigError(describe("--scheduler", expected, address, fix))
+    match = _ADDRESS.fullmatch(address.strip())
+    if match is None:
+        scheme = address.split("://", 1)[0] if "://" in address else None
+        if scheme is not None and scheme != "tcp":
+            fix = (
+                f"a sweep connects over tcp:// only, not {scheme}://; for a TLS or UCX cluster "
+                "pass a connected distributed.Client to run_sweep(client=...)."
+            )
+        raise ConfigError(describe("--scheduler", expected, excerpt(address), fix))
+    host, port = match.group(1), int(match.group(2))
+    if not 1 <= port <= 65535:
+        raise ConfigError(
+            describe("--scheduler", expected, excerpt(address), f"{port} is no TCP port.")
+        )
+    return f"tcp://{host}:{port}"
+
+
 @contextlib.contextmanager
 def _connected(client: Any, timeout: float) -> Iterator[Any]:
     if not isinstance(client, str):
+        if not (
+            callable(getattr(client, "run", None)) and callable(getattr(client, "submit", None))
+        ):
+            raise ConfigError(
+                describe(
+                    "run_sweep: client",
+                    "a scheduler address (tcp://host:8786) or a distributed.Client",
+                    type(client).__name__,
+                    "pass the address as a string, or distributed.Client(address).",
+                )
+            )
         check_workers(client)
         yield client  # the caller's client: left open
         return
+    address = scheduler_address(client)
     from distributed import Client
 
     try:
-        connected = Client(client, timeout=timeout)
+        connected = Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as error:
         raise ConfigError(
             f"--scheduler {client}: cannot connect ({error}). Fix: start one with "
@@ -430,5 +533,6 @@ __all__ = [
     "local_cluster_options",
     "output_directory",
     "run_sweep",
+    "scheduler_address",
     "task_failed_row",
 ]

@@ -31,15 +31,14 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from freefloat._core.errors import ConfigError
-from freefloat.io.config import Config, parse_config, read_text
+from freefloat._core.errors import ConfigError, describe, excerpt, shorten
+from freefloat.io.config import Config, load_toml, parse_config, read_text
 from freefloat.io.expressions import evaluate
 from freefloat.sweep._keys import Step, covers, flatten, get_value, parse_key, set_value
 from freefloat.sweep._toml import dumps
@@ -169,10 +168,7 @@ def load_sweep(path: str | Path) -> Sweep:
 def parse_sweep(text: str, path: str | Path = "<sweep>") -> Sweep:
     """Validate sweep TOML ``text`` as if read from ``path`` (relative paths start there)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error}). Fix: correct the syntax.") from None
+    data = load_toml(text, path)
     reader = _SweepReader(path)
     reader.known(data, SWEEP_KEYS, "")
     base_file, overrides, base_data = reader.base(data)
@@ -226,16 +222,17 @@ class _SweepReader:
         self.path = path
 
     def fail(self, key: str, expected: str, given: Any, fix: str) -> ConfigError:
-        shown = given if isinstance(given, str) and given.startswith("<") else repr(given)
-        return ConfigError(f"{self.path}:{key}: expected {expected}, got {shown}. Fix: {fix}")
+        # "<missing>"-style placeholders are shown as they are, values as a bounded repr.
+        shown = given if isinstance(given, str) and given.startswith("<") else excerpt(given)
+        return ConfigError(describe(f"{self.path}:{key}", expected, shown, fix))
 
     def known(self, table: dict[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
         for key in table:
             if key not in allowed:
-                close = difflib.get_close_matches(key, allowed, n=1)
+                close = difflib.get_close_matches(key, allowed, n=1) if len(key) < 1000 else []
                 hint = f" Did you mean '{close[0]}'?" if close else ""
                 raise ConfigError(
-                    f"{self.path}:{prefix}{key}: unknown key '{key}'.{hint} "
+                    f"{self.path}:{shorten(prefix + key)}: unknown key {excerpt(key)}.{hint} "
                     f"Allowed here: {', '.join(allowed)}."
                 )
 
@@ -271,22 +268,18 @@ class _SweepReader:
         if file is not None:
             base_file = Path(file) if Path(file).is_absolute() else self.path.parent / file
             try:
-                base_text = base_file.read_text(encoding="utf-8")
-            except FileNotFoundError:
+                missing = not base_file.exists()
+            except (OSError, ValueError):  # a name too long, a NUL byte
+                missing = True
+            if missing:
                 raise self.fail(
                     "base" if isinstance(value, str) else "base.file",
                     "an existing config file (relative to the sweep file)",
                     file,
-                    f"check the path; it was looked for at {base_file}.",
-                ) from None
-            except (OSError, UnicodeDecodeError) as error:
-                raise ConfigError(f"{base_file}: cannot be read ({error}).") from None
-            try:
-                merged = tomllib.loads(base_text)
-            except tomllib.TOMLDecodeError as error:
-                raise ConfigError(
-                    f"{base_file}: not valid TOML ({error}). Fix: correct the syntax."
-                ) from None
+                    f"check the path; it was looked for at {shorten(str(base_file))}.",
+                )
+            # As a config file: UTF-8 with or without a byte-order mark, nesting bounded.
+            merged = load_toml(read_text(base_file), base_file)
             _absolute_urdf(merged, base_file.parent)
             merged.pop("output", None)  # the sweep's [output] decides where cases go
         elif not overrides:
@@ -301,7 +294,8 @@ class _SweepReader:
             close = difflib.get_close_matches(str(mode), MODES, n=1)
             hint = f" Did you mean '{close[0]}'?" if close else ""
             raise ConfigError(
-                f"{self.path}:mode: unknown value {mode!r}; expected one of {list(MODES)}.{hint}"
+                f"{self.path}:mode: unknown value {excerpt(mode)}; expected one of "
+                f"{list(MODES)}.{hint}"
             )
         return mode
 
@@ -342,7 +336,7 @@ class _SweepReader:
             )
         axes = []
         for key, value in table.items():
-            where = f'axes."{key}"'
+            where = f'axes."{shorten(key)}"'
             steps = parse_key(key)
             if steps is None or steps[0].name not in AXIS_SECTIONS:
                 expected = (
@@ -366,7 +360,10 @@ class _SweepReader:
                 repeated = [v for i, v in enumerate(value) if texts[i] in texts[:i]]
                 if repeated:
                     raise self.fail(
-                        where, "distinct values", value, f"remove the repeated {repeated[0]!r}."
+                        where,
+                        "distinct values",
+                        value,
+                        f"remove the repeated {excerpt(repeated[0])}.",
                     )
             return Axis(key, steps, values=tuple(value))
         if isinstance(value, dict):
@@ -414,10 +411,16 @@ class _SweepReader:
         if isinstance(value, bool) or not isinstance(value, int | float | str):
             raise self.fail(key, "a number", value, 'write e.g. 1.5 or "pi/3".')
         if isinstance(value, str):
-            return evaluate(value, f"{self.path}:{key}")
-        if math.isnan(value) or math.isinf(value):
+            number = evaluate(value, f"{self.path}:{key}")
+        else:
+            try:
+                number = float(value)
+            except OverflowError:  # an integer of 309 digits or more
+                number = math.inf
+        # "inf" as an expression too: a range to inf gives NaN or inf grid values and draws.
+        if not math.isfinite(number):
             raise self.fail(key, "a finite number", value, "write a finite number.")
-        return float(value)
+        return number
 
     def output(self, data: dict[str, Any]) -> dict[str, Any]:
         table = data.get("output", {})
@@ -427,6 +430,10 @@ class _SweepReader:
         directory = table.get("directory")
         if directory is not None and not isinstance(directory, str):
             raise self.fail("output.directory", "a path (a string)", directory, "quote it.")
+        if directory is not None:
+            from freefloat.io.rundir import confined_directory
+
+            confined_directory(directory, f"{self.path}:output.directory")
         figures = table.get("figures", False)
         if not isinstance(figures, bool):
             raise self.fail("output.figures", "true or false", figures, "write true or false.")
@@ -487,9 +494,9 @@ class _CaseBuilder:
             why = set_value(data, axis.steps, copy.deepcopy(value))
             if why is not None:
                 raise ConfigError(
-                    f'{self.path}:axes."{axis.key}": cannot set it in the base config: {why}. '
-                    f"Fix: give the list in the base config (or [base]), or vary the whole "
-                    f"'{_list_key(axis.key)}'."
+                    f'{self.path}:axes."{shorten(axis.key)}": cannot set it in the base config: '
+                    f"{why}. Fix: give the list in the base config (or [base]), or vary the "
+                    f"whole '{shorten(_list_key(axis.key))}'."
                 )
         try:
             toml = dumps(data)
@@ -517,8 +524,8 @@ class _CaseBuilder:
         key = rest.split(":", 1)[0].strip()
         for axis, (value, i) in zip(self.axes, combo, strict=True):
             if covers(axis.key, key) or covers(key, axis.key):
-                which = f"[{i}]" if i is not None else f" (value {value!r})"
-                return ConfigError(f'{self.path}:axes."{axis.key}"{which}: {rest}')
+                which = f"[{i}]" if i is not None else f" (value {excerpt(value)})"
+                return ConfigError(f'{self.path}:axes."{shorten(axis.key)}"{which}: {rest}')
         if any(covers(k, key) or covers(key, k) for k in self.override_keys):
             return ConfigError(f"{self.path}:base.{rest}")
         if self.base_file is not None:

@@ -9,9 +9,10 @@ the robot's CasADi Functions (dynamics, momentum, kinematics) are built on first
 on the robot object, so a worker that solves many cases of one robot builds them once.
 :func:`worker_stats` reports the builds, for tests and diagnostics.
 
-A case's directory is complete when its ``case.json`` exists: the table row, written last and
-atomically, after the data files. A re-run (or Dask re-running a task whose worker died after
-finishing it) finds the marker and returns the recorded row without solving again.
+A case's directory is complete when its ``case.json`` exists: the table row, written after the
+data files into a staging directory that then replaces the case directory as a whole
+(:func:`freefloat.io.rundir.results_directory`). A re-run (or Dask re-running a task whose
+worker died after finishing it) finds the marker and returns the recorded row without solving again.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from freefloat._core.status import Status
 from freefloat.io.atomic import write_json, write_text
 from freefloat.io.build import build_robot
 from freefloat.io.config import Config, parse_config
+from freefloat.io.rundir import results_directory
 from freefloat.models import FreeFloatingRobot
 
 MARKER = "case.json"
@@ -132,39 +134,42 @@ def run_case(payload: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"case": payload["id"], "index": payload["index"], **payload["columns"]}
     row.update(dict.fromkeys(RESULT_COLUMNS))
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
-    directory.mkdir(parents=True, exist_ok=True)
-    # A re-run writes over an older attempt: drop its marker first, so that a crash now cannot
-    # leave the old row next to new files.
-    (directory / MARKER).unlink(missing_ok=True)
-    write_text(directory / "config.toml", payload["toml"])
-    try:
-        row.update(_solve_and_write(payload, directory))
-    except FreefloatError as error:
-        row.update(status=ERROR, error=str(error))
-    except Exception as error:  # a bug or a solver crash: record it, keep the sweep going
-        last = traceback.extract_tb(error.__traceback__)[-1:]
-        place = f" at {Path(last[0].filename).name}:{last[0].lineno}" if last else ""
-        row.update(status=ERROR, error=f"{type(error).__name__}: {error}{place}")
-    if row["status"] == Status.INTERRUPTED.value:
-        # Ctrl-C inside IPOPT (in process): the solver returned "interrupted" instead of
-        # raising. Not an outcome of the case: leave it unfinished (no marker) and stop.
-        raise KeyboardInterrupt
-    if row["wall_time_s"] is None:
-        row["wall_time_s"] = time.perf_counter() - start
+    # The case directory is written whole beside its place and swapped in (one run per
+    # directory): a re-run never leaves an older attempt's files or marker beside new ones, and
+    # a crash while writing leaves the older attempt as it was.
+    with results_directory(
+        directory, force=True, what="case directory", markers=(MARKER,)
+    ) as staging:
+        try:
+            row.update(_solve_and_write(payload, staging))
+        except FreefloatError as error:
+            row.update(status=ERROR, error=str(error))
+        except Exception as error:  # a bug or a solver crash: record it, keep the sweep going
+            last = traceback.extract_tb(error.__traceback__)[-1:]
+            place = f" at {Path(last[0].filename).name}:{last[0].lineno}" if last else ""
+            row.update(status=ERROR, error=f"{type(error).__name__}: {error}{place}")
+        if row["status"] == Status.INTERRUPTED.value:
+            # Ctrl-C inside IPOPT (in process): the solver returned "interrupted" instead of
+            # raising. Not an outcome of the case: leave it unfinished (no marker) and stop.
+            raise KeyboardInterrupt
+        if not (staging / "config.toml").exists():  # refused before a run: keep its config
+            write_text(staging / "config.toml", payload["toml"])
+        if row["wall_time_s"] is None:
+            row["wall_time_s"] = time.perf_counter() - start
+        write_json(staging / MARKER, row)
     with _LOCK:
         _CASES[0] += 1
-    write_json(directory / MARKER, row)
     return row
 
 
 def _solve_and_write(payload: dict[str, Any], directory: Path) -> dict[str, Any]:
     # Imported here: the results writer pulls in the plotting room only when figures are drawn.
     from freefloat.io.run import run_config
-    from freefloat.outputs import write_results
+    from freefloat.outputs import write_run
 
     config = parse_config(payload["toml"], payload["path"])
     run = run_config(config, robot=cached_robot(config))
-    write_results(directory, run, force=True, figures=bool(payload["figures"]), animation=False)
+    write_run(directory, run, figures=bool(payload["figures"]), animation=False)
     # The row repeats summary.json (as written: NaN -> null), so the table and the files agree.
     data = json.loads((directory / "summary.json").read_text(encoding="utf-8"))
     values = {k: data.get(k) for k in RESULT_COLUMNS if k in data}

@@ -99,7 +99,13 @@ class Derivatives:
             raise ProblemDefinitionError(
                 describe("derivatives: threads", "an int >= 1", repr(self.threads), "e.g. 2.")
             )
-        flags = tuple(self.flags) if not isinstance(self.flags, str) else (self.flags,)
+        if isinstance(self.flags, str):
+            flags: tuple = (self.flags,)
+        else:
+            try:
+                flags = tuple(self.flags)
+            except TypeError:  # flags=5: not iterable
+                flags = (self.flags,)
         if not all(isinstance(f, str) for f in flags):
             raise ProblemDefinitionError(
                 describe("derivatives: flags", "compiler flags as strings", repr(self.flags))
@@ -242,6 +248,27 @@ def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
         functions, jacobian=jacobian, gradient=gradient, hessian=hessian
     )
     return compiled[key]
+
+
+def compiles(phase: Phase, options: Derivatives) -> bool:
+    """True when :func:`evaluated_functions` would run the C compiler for ``phase``.
+
+    The rule of :func:`evaluated_functions`: ``jit`` asks for compiled Functions (``True``, or
+    ``"auto"`` from :data:`JIT_AUTO_INSTRUCTIONS`) and no library is cached yet. A caller that
+    reports progress says so before a compile, which takes minutes for a large robot (300 s and
+    1.6 GB of compiler memory for a 10-joint planar chain's 148k instructions, on 2 cores).
+    Builds (and caches) the node Functions.
+    """
+    if options.method != "nodes" or options.jit is False:
+        return False
+    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    if key in _COMPILED.get(phase, {}):
+        return False
+    functions = node_functions(phase)
+    pair = [functions.jacobian, functions.gradient, functions.hessian]
+    if _jit.is_cached(pair, options.flags, options.cache_dir):
+        return False
+    return options.jit is True or sum(f.n_instructions() for f in pair) >= JIT_AUTO_INSTRUCTIONS
 
 
 def _build_node_functions(phase: Phase) -> NodeFunctions:

@@ -9,6 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
+from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.collocation import PointSet, gauss_points, radau_points
 
 
@@ -36,6 +39,18 @@ class Radau:
 
     control_continuity: bool = False
     kind: ClassVar[str] = "radau"
+
+    def __post_init__(self) -> None:
+        # A string such as "no" is truthy: it would switch the condition on.
+        if not isinstance(self.control_continuity, bool | np.bool_):
+            raise ProblemDefinitionError(
+                describe(
+                    "Radau: control_continuity",
+                    "True or False",
+                    self.control_continuity,
+                    "e.g. Radau(control_continuity=True).",
+                )
+            )
 
     def points(self, n: int) -> PointSet:
         """The LGR point set with ``n`` collocation points."""
