@@ -3,14 +3,13 @@
 hp-adaptive Radau pseudospectral collocation (and the Gauss pseudospectral baseline) for general
 optimal control problems in Bolza form, with free-floating multi-arm manipulator models.
 
-The rooms ``robots``, ``models``, ``problems`` and ``refinement`` are imported on first use
-(``ff.robots.seed_two_link()``), so ``import freefloat`` stays fast.
+The rooms ``robots``, ``models``, ``problems``, ``refinement``, ``collocation``, ``planning``,
+``verify``, ``plotting``, ``io`` and ``sweep`` are imported on first use
+(``ff.robots.seed_two_link()``, ``ff.planning.PointToPoint``), so ``import freefloat`` stays
+fast and does not load matplotlib or Dask.
 """
 
-from __future__ import annotations
-
-import importlib
-from typing import Any
+import importlib as _importlib
 
 from freefloat._core import (
     ConfigError,
@@ -20,7 +19,7 @@ from freefloat._core import (
     SolverError,
     Status,
 )
-from freefloat._solve import DEFAULT_MESH, Limits, MeshIteration, Result, solve
+from freefloat._solve import DEFAULT_MESH, Limits, MeshIteration, Result, StopReason, solve
 from freefloat._version import __version__
 from freefloat.mesh import Mesh
 from freefloat.problem import (
@@ -38,7 +37,18 @@ from freefloat.refinement import HOnly, HPAdaptive, PHAdaptive, POnly
 from freefloat.solution import PhaseSolution, Solution
 from freefloat.transcription import Derivatives, Gauss, Radau
 
-_LAZY_ROOMS = ("models", "robots", "problems", "refinement", "collocation")
+_LAZY_ROOMS = (
+    "collocation",
+    "io",
+    "models",
+    "planning",
+    "plotting",
+    "problems",
+    "refinement",
+    "robots",
+    "sweep",
+    "verify",
+)
 
 __all__ = [
     "DEFAULT_MESH",
@@ -70,12 +80,17 @@ __all__ = [
     "SolverError",
     "State",
     "Status",
+    "StopReason",
     "__version__",
     "solve",
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name in _LAZY_ROOMS:
-        return importlib.import_module(f"freefloat.{name}")
+        return _importlib.import_module(f"freefloat.{name}")
     raise AttributeError(f"module 'freefloat' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*__all__, *_LAZY_ROOMS})

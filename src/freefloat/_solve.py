@@ -6,10 +6,11 @@ refiner, :func:`solve` solves once on the given mesh.
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -181,6 +182,13 @@ class Result:
     history : tuple of MeshIteration
     wall_time : float
         Seconds in :func:`solve`.
+    stop : StopReason or None
+        Why the loop stopped.
+    tolerance : float or None
+        The refiner's mesh tolerance (None without a refiner).
+    failed_solution : Solution or None
+        When an NLP failed after an earlier one was solved, the failed iterate (``solution``
+        is then the earlier one); the diagnosis of the message reads it.
     """
 
     status: Status
@@ -188,7 +196,9 @@ class Result:
     solution: Solution | None
     history: tuple[MeshIteration, ...]
     wall_time: float
-    extra: dict = field(default_factory=dict)
+    stop: StopReason | None = None
+    tolerance: float | None = None
+    failed_solution: Solution | None = None
 
     @property
     def success(self) -> bool:
@@ -304,157 +314,380 @@ def solve(
     if isinstance(refiner, str):
         refiner = get_refiner(refiner)
     _check_arguments(limits, refiner, callback)
-    mode = _warm_start_mode(warm_start)
-    derivative_options = as_derivatives(derivatives)
-    solver_options: dict[str, Any] = {} if expand is None else {"expand": bool(expand)}
+    settings = _Settings(
+        problem=problem,
+        scheme=scheme,
+        refiner=refiner,
+        ipopt=ipopt,
+        limits=limits,
+        auto_scale=auto_scale,
+        mode=_warm_start_mode(warm_start),
+        derivatives=as_derivatives(derivatives),
+        solver_options={} if expand is None else {"expand": bool(expand)},
+        verbose=verbose,
+        callback=callback,
+        start=start,
+    )
     meshes = _initial_meshes(problem, mesh)
     _check_initial_size(meshes, limits)
-    state = refiner.init(problem, meshes) if refiner is not None else None
-    history: list[MeshIteration] = []
-    solution: Solution | None = None
-    previous: Solution | None = None  # the last solved NLP: the warm start of the next one
-    seen: set[tuple[Mesh, ...]] = set()
-    status, message = Status.FAILED, "not started"
-    failed: Solution | None = None
-    try:
-        for iteration in range(limits.max_mesh_iterations):
-            seen.add(meshes)
-            t_build = time.perf_counter()
-            values = primal_values(previous, meshes, scheme) if previous and mode else None
-            transcription = transcribe(
-                problem,
-                meshes,
-                scheme,
-                auto_scale=auto_scale,
-                initial_values=values,
-                derivatives=derivative_options,
-            )
-            transcribe_time = time.perf_counter() - t_build
-            duals = None
-            if previous and mode == "primal-dual":
-                duals = dual_values(previous, transcription)
-            solver = NLPSolver(transcription.nlp, ipopt, **solver_options)
-            solver.build(warm=duals is not None)
-            build_time = time.perf_counter() - t_build
-            started = "guess" if values is None else ("primal-dual" if duals else "primal")
-            nlp_result = solver.solve(
-                lam_z0=None if duals is None else duals[0],
-                lam_g0=None if duals is None else duals[1],
-            )
-            solve_time = nlp_result.solve_time
-            if nlp_result.status is not Status.SOLVED and values is not None:
-                # A warm start can land where IPOPT fails; the guess is the documented fallback.
-                guess = guess_point(problem, transcription)
-                retry = solver.solve(z0=guess)
-                solve_time += retry.solve_time
-                started += "+retry"
-                if retry.status is Status.SOLVED or nlp_result.status is Status.FAILED:
-                    nlp_result = retry
-            solution = build_solution(transcription, nlp_result)
-            t_est = time.perf_counter()
-            step: RefinementStep | None = None
-            if refiner is not None and nlp_result.status is Status.SOLVED:
-                step = refiner.step(problem, solution, meshes, state)
-                state = step.state
-                previous = solution
-            estimate_time = time.perf_counter() - t_est
-            row = MeshIteration(
-                iteration=iteration,
-                breakpoints=tuple(m.breakpoints for m in meshes),
-                degrees=tuple(m.degrees for m in meshes),
-                errors=step.errors if step is not None else (),
-                max_error=step.max_error if step is not None else math.nan,
-                n_points=sum(m.n_points for m in meshes),
-                n_variables=transcription.nlp.n_variables,
-                n_constraints=transcription.nlp.n_constraints,
-                ipopt_iterations=nlp_result.iterations,
-                nlp_status=nlp_result.status,
-                nlp_message=nlp_result.message,
-                objective=solution.objective,
-                build_time=build_time,
-                solve_time=solve_time,
-                estimate_time=estimate_time,
-                transcribe_time=transcribe_time,
-                warm_start=started,
-                actions=dict(step.extra.get("actions", {})) if step is not None else {},
-                note=step.reason if step is not None and step.done else "",
-            )
-            history.append(row)
-            if verbose:
-                print(_progress_line(row), flush=True)
-            if callback is not None:
-                callback(row)
-            if nlp_result.status is not Status.SOLVED:
-                status = nlp_result.status
-                message = f"NLP on mesh iteration {iteration}: {nlp_result.message}"
-                if previous is not None:
-                    # Keep the best iterate: the last mesh whose NLP was solved. The failed
-                    # iterate stays available (extra["failed_solution"]) for diagnosis.
-                    failed = solution
-                    solution = previous
-                    message += (
-                        f"; the solution kept is mesh iteration {iteration - 1}'s "
-                        f"(max error {history[-2].max_error:.3g})"
-                    )
-                break
-            if step is None:
-                status, message = Status.SOLVED, nlp_result.message
-                break
-            if step.done:
-                if step.converged:
-                    status, message = Status.SOLVED, f"mesh tolerance {refiner.tolerance:g} met"  # type: ignore[union-attr]
-                else:
-                    status, message = Status.TOLERANCE_NOT_MET, step.reason or "refiner stopped"
-                break
-            assert step.meshes is not None
-            if tuple(step.meshes) in seen:
-                status = Status.TOLERANCE_NOT_MET
-                message = (
-                    "the refiner proposed a mesh solved before (it would cycle); "
-                    f"max error {step.max_error:.3g} > {refiner.tolerance:g}"  # type: ignore[union-attr]
-                )
-                break
-            if sum(m.n_points for m in step.meshes) > limits.max_points:
-                status = Status.TOLERANCE_NOT_MET
-                message = f"next mesh would exceed max_points={limits.max_points}"
-                break
-            if time.perf_counter() - start > limits.max_wall_time:
-                status = Status.TOLERANCE_NOT_MET
-                message = f"max_wall_time={limits.max_wall_time:g} s reached"
-                break
-            if iteration + 1 == limits.max_mesh_iterations:
-                status = Status.TOLERANCE_NOT_MET
-                message = f"max_mesh_iterations={limits.max_mesh_iterations} reached"
-                break
-            meshes = tuple(step.meshes)
-    except KeyboardInterrupt:
-        # Ctrl-C or SIGTERM outside IPOPT (building, estimating): stop with what was done,
-        # like IPOPT does for an interrupt inside it, instead of losing every mesh iteration.
-        status = Status.INTERRUPTED
-        message = f"interrupted during mesh iteration {len(history)}"
-        if previous is not None:
-            solution = previous
-            message += "; the solution kept is the last solved mesh's"
-    if status in (Status.INFEASIBLE, Status.FAILED) and (failed or solution) is not None:
-        # IPOPT's status names no constraint: say which named ones (or which NaN) failed.
-        why = explain(failed or solution)  # type: ignore[arg-type]
-        if why:
-            message = f"{message}; {why}"
-    result = Result(
-        status=status,
-        message=message,
-        solution=solution,
-        history=tuple(history),
-        wall_time=time.perf_counter() - start,
-        extra={
-            "refiner": refiner,
-            "tolerance": getattr(refiner, "tolerance", None),
-            "failed_solution": failed,
-        },
-    )
+    state = _init(settings, meshes)
+    while state.stop is None:
+        try:
+            state = _step(settings, state)
+        except KeyboardInterrupt:
+            state = _interrupted(state)
+    result = _terminate(settings, state)
     if throw and not result.success:
         raise SolverError(f"solve failed: {result.status.value}: {result.message}")
     return result
+
+
+class StopReason(enum.Enum):
+    """Why the loop of :func:`solve` stopped, and the status it gives.
+
+    ``NLP_FAILED`` takes the NLP's own status (infeasible, failed, iteration limit).
+    """
+
+    NLP_SOLVED = "nlp solved"
+    """No refiner: the one NLP converged."""
+    TOLERANCE_MET = "tolerance met"
+    """Every mesh interval meets the refiner's tolerance."""
+    REFINER_STOPPED = "refiner stopped"
+    """The refiner cannot improve further (its reason is in the message)."""
+    CYCLE = "cycle"
+    """The refiner proposed a mesh solved before."""
+    MAX_POINTS = "max points"
+    """The next mesh would exceed ``Limits.max_points``."""
+    MAX_WALL_TIME = "max wall time"
+    """``Limits.max_wall_time`` was reached (between meshes, or inside IPOPT)."""
+    MAX_MESH_ITERATIONS = "max mesh iterations"
+    """``Limits.max_mesh_iterations`` NLPs were solved."""
+    NLP_FAILED = "nlp failed"
+    """IPOPT did not converge on the last mesh."""
+    INTERRUPTED = "interrupted"
+    """Ctrl-C or SIGTERM."""
+
+    @property
+    def status(self) -> Status | None:
+        """The status this reason gives (None for ``NLP_FAILED``: the NLP's own)."""
+        return _STOP_STATUS.get(self)
+
+
+_STOP_STATUS = {
+    StopReason.NLP_SOLVED: Status.SOLVED,
+    StopReason.TOLERANCE_MET: Status.SOLVED,
+    StopReason.REFINER_STOPPED: Status.TOLERANCE_NOT_MET,
+    StopReason.CYCLE: Status.TOLERANCE_NOT_MET,
+    StopReason.MAX_POINTS: Status.TOLERANCE_NOT_MET,
+    StopReason.MAX_WALL_TIME: Status.TOLERANCE_NOT_MET,
+    StopReason.MAX_MESH_ITERATIONS: Status.TOLERANCE_NOT_MET,
+    StopReason.INTERRUPTED: Status.INTERRUPTED,
+}
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """What :func:`solve` was asked: fixed for the whole loop."""
+
+    problem: Problem
+    scheme: Scheme
+    refiner: Refiner | None
+    ipopt: Mapping[str, Any] | None
+    limits: Limits
+    auto_scale: bool
+    mode: str
+    derivatives: Derivatives
+    solver_options: dict[str, Any]
+    verbose: bool
+    callback: Callable[[MeshIteration], None] | None
+    start: float
+
+
+@dataclass(frozen=True)
+class SolveState:
+    """The loop's state between two mesh iterations (the optimistix pattern: init, step,
+    terminate over frozen state).
+
+    Attributes
+    ----------
+    meshes : tuple of Mesh
+        The meshes the next iteration solves on.
+    refiner_state : Any
+        The refiner's own state.
+    history : tuple of MeshIteration
+    solution : Solution or None
+        The solution the result will carry.
+    previous : Solution or None
+        The last solved NLP's solution: the warm start of the next one.
+    failed : Solution or None
+        The iterate of an NLP that failed after an earlier one was solved (for diagnosis).
+    seen : frozenset
+        Every mesh tuple solved so far.
+    stop : StopReason or None
+        Set when the loop is over.
+    status : Status
+    message : str
+    """
+
+    meshes: tuple[Mesh, ...]
+    refiner_state: Any
+    history: tuple[MeshIteration, ...] = ()
+    solution: Solution | None = None
+    previous: Solution | None = None
+    failed: Solution | None = None
+    seen: frozenset[tuple[Mesh, ...]] = frozenset()
+    stop: StopReason | None = None
+    status: Status = Status.FAILED
+    message: str = "not started"
+
+
+def _init(settings: _Settings, meshes: tuple[Mesh, ...]) -> SolveState:
+    refiner = settings.refiner
+    return SolveState(
+        meshes=meshes,
+        refiner_state=refiner.init(settings.problem, meshes) if refiner is not None else None,
+    )
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    """One mesh iteration's NLP: its transcription, IPOPT's result and timings."""
+
+    transcription: Any
+    nlp: Any
+    build_time: float
+    transcribe_time: float
+    solve_time: float
+    started: str
+
+
+def _step(settings: _Settings, state: SolveState) -> SolveState:
+    """Solve on ``state.meshes``, estimate, record the row and decide whether to go on."""
+    iteration = len(state.history)
+    meshes = state.meshes
+    attempt = _solve_nlp(settings, state)
+    solution = build_solution(attempt.transcription, attempt.nlp)
+    t_est = time.perf_counter()
+    step: RefinementStep | None = None
+    refiner_state, previous = state.refiner_state, state.previous
+    if settings.refiner is not None and attempt.nlp.status is Status.SOLVED:
+        step = settings.refiner.step(settings.problem, solution, meshes, refiner_state)
+        refiner_state, previous = step.state, solution
+    row = _row(iteration, meshes, attempt, solution, step, time.perf_counter() - t_est)
+    if settings.verbose:
+        print(_progress_line(row), flush=True)
+    if settings.callback is not None:
+        settings.callback(row)
+    state = replace(
+        state,
+        refiner_state=refiner_state,
+        history=(*state.history, row),
+        solution=solution,
+        previous=previous,
+        seen=state.seen | {meshes},
+    )
+    return _decide(settings, state, attempt.nlp, step)
+
+
+def _solve_nlp(settings: _Settings, state: SolveState) -> _Attempt:
+    """Transcribe on the state's meshes, create IPOPT, solve (once more from the guess when a
+    warm start fails)."""
+    problem, previous = settings.problem, state.previous
+    t_build = time.perf_counter()
+    values = None
+    if previous is not None and settings.mode:
+        values = primal_values(previous, state.meshes, settings.scheme)
+    transcription = transcribe(
+        problem,
+        state.meshes,
+        settings.scheme,
+        auto_scale=settings.auto_scale,
+        initial_values=values,
+        derivatives=settings.derivatives,
+    )
+    transcribe_time = time.perf_counter() - t_build
+    duals = None
+    if previous is not None and settings.mode == "primal-dual":
+        duals = dual_values(previous, transcription)
+    solver = NLPSolver(transcription.nlp, _ipopt_within(settings), **settings.solver_options)
+    solver.build(warm=duals is not None)
+    build_time = time.perf_counter() - t_build
+    started = "guess" if values is None else ("primal-dual" if duals else "primal")
+    result = solver.solve(
+        lam_z0=None if duals is None else duals[0],
+        lam_g0=None if duals is None else duals[1],
+    )
+    solve_time = result.solve_time
+    out_of_time = result.message == "Maximum_WallTime_Exceeded"
+    if result.status is not Status.SOLVED and values is not None and not out_of_time:
+        # A warm start can land where IPOPT fails; the guess is the documented fallback.
+        retry = solver.solve(z0=guess_point(problem, transcription))
+        solve_time += retry.solve_time
+        started += "+retry"
+        if retry.status is Status.SOLVED or result.status is Status.FAILED:
+            result = retry
+    return _Attempt(transcription, result, build_time, transcribe_time, solve_time, started)
+
+
+def _ipopt_within(settings: _Settings) -> Mapping[str, Any] | None:
+    """The IPOPT options, with IPOPT's own wall-time limit set to what ``Limits`` has left.
+
+    ``Limits.max_wall_time`` is otherwise checked only between meshes, so one long NLP could
+    overrun it by its whole length. An explicit ``max_wall_time`` IPOPT option wins.
+    """
+    budget, options = settings.limits.max_wall_time, settings.ipopt
+    if not math.isfinite(budget) or not isinstance(options or {}, Mapping):
+        return options  # nothing to add, or not options at all: NLPSolver names the mistake
+    if "max_wall_time" in (options or {}):
+        return options
+    left = max(budget - (time.perf_counter() - settings.start), 1e-3)
+    return {**(options or {}), "max_wall_time": left}
+
+
+def _row(
+    iteration: int,
+    meshes: tuple[Mesh, ...],
+    attempt: _Attempt,
+    solution: Solution,
+    step: RefinementStep | None,
+    estimate_time: float,
+) -> MeshIteration:
+    nlp = attempt.transcription.nlp
+    return MeshIteration(
+        iteration=iteration,
+        breakpoints=tuple(m.breakpoints for m in meshes),
+        degrees=tuple(m.degrees for m in meshes),
+        errors=step.errors if step is not None else (),
+        max_error=step.max_error if step is not None else math.nan,
+        n_points=sum(m.n_points for m in meshes),
+        n_variables=nlp.n_variables,
+        n_constraints=nlp.n_constraints,
+        ipopt_iterations=attempt.nlp.iterations,
+        nlp_status=attempt.nlp.status,
+        nlp_message=attempt.nlp.message,
+        objective=solution.objective,
+        build_time=attempt.build_time,
+        solve_time=attempt.solve_time,
+        estimate_time=estimate_time,
+        transcribe_time=attempt.transcribe_time,
+        warm_start=attempt.started,
+        actions=dict(step.actions) if step is not None else {},
+        note=step.reason if step is not None and step.done else "",
+    )
+
+
+def _decide(
+    settings: _Settings, state: SolveState, nlp: Any, step: RefinementStep | None
+) -> SolveState:
+    """The state after a mesh iteration: stopped with a reason, or the next meshes."""
+    iteration = len(state.history) - 1
+    limits, tolerance = settings.limits, getattr(settings.refiner, "tolerance", math.nan)
+    if nlp.status is not Status.SOLVED:
+        return _nlp_failed(state, nlp, iteration)
+    if step is None:
+        return _stop(state, StopReason.NLP_SOLVED, nlp.message)
+    if step.done:
+        if step.converged:
+            return _stop(state, StopReason.TOLERANCE_MET, f"mesh tolerance {tolerance:g} met")
+        return _stop(state, StopReason.REFINER_STOPPED, step.reason or "refiner stopped")
+    assert step.meshes is not None
+    proposal = tuple(step.meshes)
+    if proposal in state.seen:
+        return _stop(
+            state,
+            StopReason.CYCLE,
+            "the refiner proposed a mesh solved before (it would cycle); "
+            f"max error {step.max_error:.3g} > {tolerance:g}",
+        )
+    if sum(m.n_points for m in proposal) > limits.max_points:
+        return _stop(
+            state, StopReason.MAX_POINTS, f"next mesh would exceed max_points={limits.max_points}"
+        )
+    if time.perf_counter() - settings.start > limits.max_wall_time:
+        return _stop(
+            state, StopReason.MAX_WALL_TIME, f"max_wall_time={limits.max_wall_time:g} s reached"
+        )
+    if iteration + 1 == limits.max_mesh_iterations:
+        return _stop(
+            state,
+            StopReason.MAX_MESH_ITERATIONS,
+            f"max_mesh_iterations={limits.max_mesh_iterations} reached",
+        )
+    return replace(state, meshes=proposal)
+
+
+def _stop(state: SolveState, reason: StopReason, message: str) -> SolveState:
+    assert reason.status is not None
+    return replace(state, stop=reason, status=reason.status, message=message)
+
+
+def _nlp_failed(state: SolveState, nlp: Any, iteration: int) -> SolveState:
+    """Stop after a failed NLP, keeping the last solved mesh's solution when there is one."""
+    message = f"NLP on mesh iteration {iteration}: {nlp.message}"
+    if nlp.message == "Maximum_WallTime_Exceeded":
+        reason = StopReason.MAX_WALL_TIME
+    elif nlp.status is Status.INTERRUPTED:
+        reason = StopReason.INTERRUPTED
+    else:
+        reason = StopReason.NLP_FAILED
+    if state.previous is None:
+        return replace(state, stop=reason, status=nlp.status, message=message)
+    # Out of time inside IPOPT with an earlier mesh solved: as when the time runs out between
+    # meshes, that mesh's solution stands, short of the tolerance.
+    timed_out = reason is StopReason.MAX_WALL_TIME
+    status = Status.TOLERANCE_NOT_MET if timed_out else nlp.status
+    # Keep the best iterate: the last mesh whose NLP was solved. The failed iterate stays
+    # available (Result.failed_solution) for diagnosis.
+    message += (
+        f"; the solution kept is mesh iteration {iteration - 1}'s "
+        f"(max error {state.history[-2].max_error:.3g})"
+    )
+    return replace(
+        state,
+        stop=reason,
+        status=status,
+        message=message,
+        failed=state.solution,
+        solution=state.previous,
+    )
+
+
+def _interrupted(state: SolveState) -> SolveState:
+    """Ctrl-C or SIGTERM outside IPOPT (building, estimating): stop with what was done, as
+    IPOPT does for an interrupt inside it, instead of losing every mesh iteration."""
+    message = f"interrupted during mesh iteration {len(state.history)}"
+    solution = state.solution
+    if state.previous is not None:
+        solution = state.previous
+        message += "; the solution kept is the last solved mesh's"
+    return replace(
+        state,
+        stop=StopReason.INTERRUPTED,
+        status=Status.INTERRUPTED,
+        message=message,
+        solution=solution,
+    )
+
+
+def _terminate(settings: _Settings, state: SolveState) -> Result:
+    """The :class:`Result` of a stopped loop; failures name the constraints that failed."""
+    message = state.message
+    diagnosed = state.failed or state.solution
+    if state.status in (Status.INFEASIBLE, Status.FAILED) and diagnosed is not None:
+        # IPOPT's status names no constraint: say which named ones (or which NaN) failed.
+        why = explain(diagnosed)
+        if why:
+            message = f"{message}; {why}"
+    return Result(
+        status=state.status,
+        message=message,
+        solution=state.solution,
+        history=state.history,
+        wall_time=time.perf_counter() - settings.start,
+        stop=state.stop,
+        tolerance=getattr(settings.refiner, "tolerance", None),
+        failed_solution=state.failed,
+    )
 
 
 def _check_arguments(limits: object, refiner: object, callback: object) -> None:

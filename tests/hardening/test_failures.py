@@ -175,7 +175,7 @@ def test_ipopt_failure_mid_refinement_keeps_the_history(failing_refinement):
 def test_ipopt_failure_mid_refinement_keeps_the_best_iterate(failing_refinement):
     result = failing_refinement
     assert result.solution.objective == pytest.approx(result.history[0].objective, rel=1e-12)
-    failed = result.extra["failed_solution"]
+    failed = result.failed_solution
     assert failed is not None and failed.status is Status.ITERATION_LIMIT
     assert "the solution kept is mesh iteration 0's" in result.message
 

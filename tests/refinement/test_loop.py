@@ -64,11 +64,10 @@ def hyper_sensitive():
     [
         (ff.Limits(max_mesh_iterations=2), ff.PHAdaptive(), "max_mesh_iterations=2 reached"),
         (ff.Limits(max_points=50), ff.HPAdaptive(), "next mesh would exceed max_points=50"),
-        (ff.Limits(max_wall_time=1e-6), ff.PHAdaptive(), "max_wall_time=1e-06 s reached"),
         (ff.Limits(), ff.PHAdaptive(max_degree=4, min_width=0.3), "cannot refine further"),
         (ff.Limits(), ff.POnly(max_degree=6), "max_degree=6"),
     ],
-    ids=["iterations", "points", "wall-time", "stuck", "p-only-cap"],
+    ids=["iterations", "points", "stuck", "p-only-cap"],
 )
 def test_limits_return_tolerance_not_met_with_history(hyper_sensitive, limits, refiner, message):
     result = ff.solve(hyper_sensitive, refiner=refiner, limits=limits)
@@ -77,6 +76,25 @@ def test_limits_return_tolerance_not_met_with_history(hyper_sensitive, limits, r
     assert result.history and result.solution is not None
     assert result.history[-1].max_error > refiner.tolerance
     assert all(row.nlp_status is ff.Status.SOLVED for row in result.history)
+
+
+def test_max_wall_time_is_honoured_inside_ipopt(hyper_sensitive):
+    # The budget reaches IPOPT as its own max_wall_time: a first NLP longer than the budget
+    # stops at it instead of running to the end before the limit is looked at.
+    result = ff.solve(hyper_sensitive, refiner=ff.PHAdaptive(), limits=ff.Limits(max_wall_time=1e-6))
+    assert result.stop is ff.StopReason.MAX_WALL_TIME
+    assert result.status is ff.Status.ITERATION_LIMIT  # nothing solved yet: the NLP's status
+    assert "Maximum_WallTime_Exceeded" in result.message
+    assert len(result.history) == 1 and result.history[0].warm_start == "guess"
+
+
+def test_every_stop_has_a_reason_with_its_status(hyper_sensitive):
+    result = ff.solve(hyper_sensitive, refiner=ff.PHAdaptive(), limits=ff.Limits(max_points=50))
+    assert result.stop is ff.StopReason.MAX_POINTS
+    assert result.stop.status is result.status is ff.Status.TOLERANCE_NOT_MET
+    single = ff.solve(hyper_sensitive, ff.Mesh.uniform(10, 4))
+    assert single.stop is ff.StopReason.NLP_SOLVED and single.success
+    assert all(reason.status is not None for reason in ff.StopReason if reason.name != "NLP_FAILED")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,7 +149,7 @@ def test_history_rows_carry_times_actions_and_serialise(hyper_sensitive):
         json.dumps(row.as_dict())
     assert set(result.history[0].actions) == {"p", "h", "merge", "lower", "stuck"}
     assert result.history[-1].actions == {}
-    assert result.extra["tolerance"] == 1e-6
+    assert result.tolerance == 1e-6
 
 
 def test_invalid_warm_start_mode(hyper_sensitive):

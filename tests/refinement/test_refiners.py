@@ -152,7 +152,7 @@ def test_ph_merges_and_lowers_where_the_error_is_far_below_tolerance(hyper_sensi
     refiner = PHAdaptive(tolerance=1e-6)
     step = refiner.step(problem, solution, meshes, refiner.init(problem, meshes))
     assert not step.done
-    actions = step.extra["actions"]
+    actions = step.actions
     assert actions["merge"] > 0 and actions["p"] + actions["h"] > 0
     (new,) = step.meshes
     errors = step.errors[0]
@@ -165,7 +165,7 @@ def test_ph_merges_and_lowers_where_the_error_is_far_below_tolerance(hyper_sensi
     assert (
         not PHAdaptive(tolerance=1e-6, reduce=False)
         .step(problem, solution, meshes, None)
-        .extra["actions"]["merge"]
+        .actions["merge"]
     )
 
 
@@ -177,7 +177,7 @@ def test_ph_replans_without_coarsening_a_mesh_it_has_seen(hyper_sensitive):
     state = dataclasses.replace(refiner.init(problem, meshes), seen=frozenset({first.meshes}))
     second = refiner.step(problem, solution, meshes, state)
     assert second.meshes != first.meshes
-    assert second.extra["actions"]["merge"] == 0 and second.extra["actions"]["lower"] == 0
+    assert second.actions["merge"] == 0 and second.actions["lower"] == 0
 
 
 def test_a_region_coarsened_and_then_failing_is_frozen(hyper_sensitive):

@@ -107,9 +107,7 @@ def interval_errors_figure(
         e = np.maximum(np.asarray(row.errors[phase], dtype=float), 1e-17)
         colour = cmap(i / max(len(rows) - 1, 1) * 0.85)
         ax.stairs(e, b, color=colour, label=f"iteration {row.iteration}", linewidth=1.2)
-    tolerance = getattr(result.extra.get("refiner"), "tolerance", None)
-    if tolerance is None:
-        tolerance = result.extra.get("tolerance")
+    tolerance = result.tolerance
     if tolerance is not None:
         ax.axhline(float(tolerance), color="black", linestyle="--", linewidth=1, label="tolerance")
     ax.set_yscale("log")

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
@@ -161,7 +160,6 @@ def run_step(
     meshes: tuple[Mesh, ...],
     state: RefinerState | None,
     plan_phase: PlanPhase,
-    extra: dict[str, Any] | None = None,
 ) -> RefinementStep:
     """Decide, from per-phase estimates, whether to stop or which meshes to solve next.
 
@@ -172,8 +170,7 @@ def run_step(
     state = initial_state(meshes) if state is None else state
     errors = tuple(e.errors for e in estimates)
     seen = state.seen | {meshes}
-    extra = dict(extra or {})
-    extra["components"] = tuple(e.component.copy() for e in estimates)
+    components = tuple(e.component.copy() for e in estimates)
     largest = max((float(np.max(e)) for e in errors if e.size), default=0.0)
     if largest <= tolerance:
         return RefinementStep(
@@ -183,7 +180,7 @@ def run_step(
             errors=errors,
             state=replace(state, iteration=state.iteration + 1, seen=seen),
             reason=f"every interval meets the tolerance {tolerance:g}",
-            extra=extra,
+            components=components,
         )
     frozen = _update_frozen(state, polys, estimates, tolerance)
     plans: list[PhasePlan] = []
@@ -199,7 +196,6 @@ def run_step(
             break
     proposal = tuple(plan.mesh() for plan in plans)
     actions = {key: sum(plan.actions[key] for plan in plans) for key in plans[0].actions}
-    extra["actions"] = actions
     stuck = [note for plan in plans for note in plan.stuck]
     next_state = RefinerState(
         iteration=state.iteration + 1,
@@ -216,7 +212,8 @@ def run_step(
             errors=errors,
             state=next_state,
             reason=f"cannot refine further: {why} (max error {largest:.3g} > {tolerance:g})",
-            extra=extra,
+            actions=actions,
+            components=components,
         )
     return RefinementStep(
         done=False,
@@ -225,7 +222,8 @@ def run_step(
         errors=errors,
         state=next_state,
         reason="",
-        extra=extra,
+        actions=actions,
+        components=components,
     )
 
 

@@ -42,6 +42,12 @@ class RefinementStep:
         Whatever the refiner carries to its next step (e.g. hysteresis counters).
     reason : str
         Why it stopped, when ``done`` without convergence.
+    actions : dict of str to int
+        What the refiner decided, counted over the phases' intervals (e.g. ``{"p": 3, "h": 1,
+        "merge": 2}``); the driver copies it into the mesh history.
+    components : tuple of ndarray
+        Per phase, the index of the state or control component whose error was largest in each
+        interval (empty when the refiner does not say).
     """
 
     done: bool
@@ -50,7 +56,8 @@ class RefinementStep:
     errors: tuple[np.ndarray, ...]
     state: Any = None
     reason: str = ""
-    extra: dict = field(default_factory=dict)
+    actions: dict[str, int] = field(default_factory=dict)
+    components: tuple[np.ndarray, ...] = ()
 
     @property
     def max_error(self) -> float:

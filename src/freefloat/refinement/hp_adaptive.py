@@ -141,7 +141,6 @@ class HPAdaptive:
     ) -> RefinementStep:
         """Estimate the error and apply the paper's p / h rule to every failing interval."""
         polys, estimates = estimate_all(self.estimate, problem, solution)
-        ratios: list[np.ndarray] = []
 
         def plan(
             index: int,
@@ -150,14 +149,9 @@ class HPAdaptive:
             frozen: tuple[Region, ...],
             allow_reduce: bool,
         ) -> PhasePlan:
-            out, r = self._plan(poly, errors)
-            if len(ratios) <= index:
-                ratios.append(r)
-            return out
+            return self._plan(poly, errors)[0]
 
-        return run_step(
-            self.tolerance, polys, estimates, tuple(meshes), state, plan, {"ratios": ratios}
-        )
+        return run_step(self.tolerance, polys, estimates, tuple(meshes), state, plan)
 
     def _plan(self, poly: PhasePolynomials, errors: IntervalErrors) -> tuple[PhasePlan, np.ndarray]:
         mesh = poly.mesh
