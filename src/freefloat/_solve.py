@@ -334,6 +334,7 @@ def solve(
     while state.stop is None:
         try:
             state = _step(settings, state)
+            _report(settings, state.history[-1])
         except KeyboardInterrupt:
             state = _interrupted(state)
     result = _terminate(settings, state)
@@ -462,7 +463,11 @@ class _Attempt:
 
 
 def _step(settings: _Settings, state: SolveState) -> SolveState:
-    """Solve on ``state.meshes``, estimate, record the row and decide whether to go on."""
+    """Solve on ``state.meshes``, estimate, record the row and decide whether to go on.
+
+    Returns the new state; the caller reports the row (an interrupt in the user's callback
+    then finds the row already recorded).
+    """
     iteration = len(state.history)
     meshes = state.meshes
     attempt = _solve_nlp(settings, state)
@@ -474,10 +479,6 @@ def _step(settings: _Settings, state: SolveState) -> SolveState:
         step = settings.refiner.step(settings.problem, solution, meshes, refiner_state)
         refiner_state, previous = step.state, solution
     row = _row(iteration, meshes, attempt, solution, step, time.perf_counter() - t_est)
-    if settings.verbose:
-        print(_progress_line(row), flush=True)
-    if settings.callback is not None:
-        settings.callback(row)
     state = replace(
         state,
         refiner_state=refiner_state,
@@ -487,6 +488,14 @@ def _step(settings: _Settings, state: SolveState) -> SolveState:
         seen=state.seen | {meshes},
     )
     return _decide(settings, state, attempt.nlp, step)
+
+
+def _report(settings: _Settings, row: MeshIteration) -> None:
+    """The progress line and the user's callback, once the row is part of the state."""
+    if settings.verbose:
+        print(_progress_line(row), flush=True)
+    if settings.callback is not None:
+        settings.callback(row)
 
 
 def _solve_nlp(settings: _Settings, state: SolveState) -> _Attempt:

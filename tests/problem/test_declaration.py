@@ -176,3 +176,49 @@ def test_automatic_scaling_maps_finite_bounds_onto_half_unit_interval():
     scales, shifts = variable_scales(states, automatic=False)
     np.testing.assert_array_equal(scales, [1.0, 5.0])
     np.testing.assert_array_equal(shifts, [0.0, 0.0])
+
+
+def test_phases_and_problems_are_immutable_once_built():
+    from dataclasses import FrozenInstanceError
+
+    phase = ff.Phase(
+        "main",
+        states=[ff.State("x", initial=0.0, final=1.0)],
+        controls=[ff.Control("u")],
+        dynamics=lambda t, x, u, p: u,
+        lagrange=lambda t, x, u, p: u**2,
+        t0=0.0,
+        tf=1.0,
+    )
+    problem = ff.Problem(phase)
+    with pytest.raises(FrozenInstanceError, match=r"Phase.tf: a Phase is validated when it is"):
+        phase.tf = (0, -5)  # type: ignore[misc]
+    with pytest.raises(FrozenInstanceError, match="Problem.phases"):
+        problem.phases = ()  # type: ignore[misc]
+    with pytest.raises(FrozenInstanceError):
+        del phase.dynamics
+    assert phase.tf == (1.0, 1.0)
+
+
+def test_a_linkage_needing_equal_state_counts_says_so_by_a_flag_not_its_name():
+    def one(tf_a, xf_a, t0_b, x0_b):
+        return x0_b[0] - xf_a[0]
+
+    def phase(name, n):
+        return ff.Phase(
+            name,
+            states=[ff.State(f"x{i}") for i in range(n)],
+            controls=[ff.Control("u")],
+            dynamics=lambda t, x, u, p: x * 0 + u,
+            t0=0.0,
+        tf=1.0,
+        )
+
+    # A user's own linkage whose name happens to start with "continuity_" maps one state only:
+    # phases with different state counts are fine.
+    custom = ff.Linkage("continuity_first", "a", "b", one)
+    assert not custom.same_states
+    ff.Problem([phase("a", 2), phase("b", 1)], [custom])
+    assert ff.Linkage.continuity("a", "b").same_states
+    with pytest.raises(ff.ProblemDefinitionError, match="the same number of states"):
+        ff.Problem([phase("a", 2), phase("b", 1)], [ff.Linkage.continuity("a", "b")])

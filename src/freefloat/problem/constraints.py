@@ -83,6 +83,9 @@ class Linkage:
         ``(tf_a, xf_a, t0_b, x0_b) -> expression`` on CasADi symbols.
     bounds : float or (float, float)
         Default 0: equality.
+    same_states : bool
+        The function needs both phases to have the same number of states (as
+        :meth:`continuity` does); checked when the problem is built.
     """
 
     name: str
@@ -90,7 +93,7 @@ class Linkage:
     after: str
     function: Callable
     bounds: Interval | float = 0.0
-    _states: tuple[str, ...] | None = field(default=None, repr=False, compare=False)
+    same_states: bool = field(default=False, kw_only=True)
 
     def __post_init__(self) -> None:
         _check_name(self.name, "linkage")
@@ -112,4 +115,4 @@ class Linkage:
                 parts.insert(0, t0_b - tf_a)
             return ca.vertcat(*parts)
 
-        return cls(f"continuity_{before}_{after}", before, after, link, 0.0)
+        return cls(f"continuity_{before}_{after}", before, after, link, 0.0, same_states=True)

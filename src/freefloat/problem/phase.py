@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
+from freefloat._core.immutable import Immutable
 from freefloat.problem.constraints import BoundaryConstraint, PathConstraint
 from freefloat.problem.guess import Guess
 from freefloat.problem.variables import (
@@ -54,7 +55,7 @@ class PhaseFunctions:
     integral_names: tuple[str, ...]
 
 
-class Phase:
+class Phase(Immutable):
     """One phase: variables, time span, dynamics, constraints and cost terms.
 
     Parameters
@@ -173,6 +174,7 @@ class Phase:
         # Build the Functions now, so every mistake surfaces when the phase is declared.
         self.functions  # noqa: B018
         self._check_at_guess()
+        self._seal()
 
     # -- sizes -------------------------------------------------------------------------------
 

@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
+from freefloat._core.immutable import Immutable
 from freefloat.problem.constraints import Linkage
 from freefloat.problem.phase import Phase, _call, _typed_tuple
 
@@ -25,7 +26,7 @@ class LinkageFunction:
     bounds: tuple[np.ndarray, np.ndarray]
 
 
-class Problem:
+class Problem(Immutable):
     """An optimal control problem in Bolza form: one or more phases and their linkages.
 
     The objective is the sum over phases of each phase's Mayer term and Lagrange integrals.
@@ -67,6 +68,7 @@ class Problem:
             )
         self.linkages: tuple[Linkage, ...] = _typed_tuple(linkages, Linkage, "problem: linkages")
         self.linkage_functions  # noqa: B018  (validate now)
+        self._seal()
 
     def phase_index(self, name: str) -> int:
         """Index of the phase called ``name``."""
@@ -92,7 +94,7 @@ class Problem:
             pa, pb = self.phases[a], self.phases[b]
             tf_a, t0_b = ca.SX.sym("tf_a"), ca.SX.sym("t0_b")
             xf_a, x0_b = ca.SX.sym("xf_a", pa.n_states), ca.SX.sym("x0_b", pb.n_states)
-            if link.name.startswith("continuity_") and pa.n_states != pb.n_states:
+            if link.same_states and pa.n_states != pb.n_states:
                 raise ProblemDefinitionError(
                     describe(
                         where,
