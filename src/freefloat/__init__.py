@@ -33,7 +33,7 @@ from freefloat.problem import (
     Problem,
     State,
 )
-from freefloat.refinement import HOnly, HPAdaptive, PHAdaptive, POnly
+from freefloat.refinement import HOnly, HPAdaptive, Method, PHAdaptive, POnly, get_method
 from freefloat.solution import PhaseSolution, Solution
 from freefloat.transcription import Derivatives, Gauss, Radau
 
@@ -65,6 +65,7 @@ __all__ = [
     "Linkage",
     "Mesh",
     "MeshIteration",
+    "Method",
     "ModelError",
     "PHAdaptive",
     "POnly",
@@ -82,6 +83,7 @@ __all__ = [
     "Status",
     "StopReason",
     "__version__",
+    "get_method",
     "solve",
 ]
 

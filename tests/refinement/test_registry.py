@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 import freefloat as ff
@@ -79,3 +81,29 @@ def test_the_papers_exact_form_is_available():
     spec = ff.problems.get("garg")
     result = ff.solve(spec.build(), ff.Mesh.uniform(1, 10), refiner=ff.HPAdaptive.paper(1e-6))
     assert result.success
+
+
+def test_the_named_methods_of_the_command_line_are_available_in_python():
+    from freefloat.io.config import METHODS as CONFIG_METHODS
+
+    scheme, refiner = ff.get_method("gpm", tolerance=1e-6)
+    assert isinstance(scheme, ff.Gauss) and isinstance(refiner, ff.POnly)
+    assert refiner.tolerance == 1e-6
+    method = ff.get_method("HP_Radau", control_continuity=True, r_max=3.0)
+    assert method.name == "hp-radau" and method.scheme.control_continuity
+    assert method.refiner.r_max == 3.0
+    assert set(CONFIG_METHODS) == set(ff.refinement.METHODS)  # one list of names
+
+
+@pytest.mark.parametrize(
+    ("call", "fragment"),
+    [
+        (lambda: ff.get_method("gmp"), "did you mean 'gpm'?"),
+        (lambda: ff.get_method(5), "method: expected one of"),
+        (lambda: ff.get_method("gpm", control_continuity=True), "no control continuity"),
+        (lambda: ff.get_method("hp-radau", r_maxx=2), "did you mean 'r_max'?"),
+    ],
+)
+def test_named_method_mistakes_are_named(call, fragment):
+    with pytest.raises(ff.ProblemDefinitionError, match=re.escape(fragment)):
+        call()

@@ -35,21 +35,16 @@ from typing import Any
 
 from freefloat._core.errors import ConfigError, FreefloatError, describe, excerpt, shorten
 from freefloat.io.expressions import evaluate
+from freefloat.refinement.registry import METHODS as _NAMED_METHODS
 
 SCHEMES = ("radau", "gauss")
 
 METHODS: dict[str, dict[str, str]] = {
-    "hp-radau": {"scheme": "radau", "refiner": "hp-adaptive"},
-    "ph-radau": {"scheme": "radau", "refiner": "ph-adaptive"},
-    "gpm": {"scheme": "gauss", "refiner": "p-only"},
-    "p-radau": {"scheme": "radau", "refiner": "p-only"},
-    "h-radau": {"scheme": "radau", "refiner": "h-only"},
+    name: {"scheme": scheme, "refiner": refiner}
+    for name, (scheme, refiner) in _NAMED_METHODS.items()
 }
-"""Named methods for ``--method`` / ``--methods``: a scheme and a refiner.
-
-``hp-radau`` is the paper's hp-RPM, ``gpm`` its Gauss pseudospectral baseline (one interval
-whose degree is raised), ``ph-radau`` the ph method of Patterson, Hager & Rao (2015).
-"""
+"""Named methods for ``--method`` / ``--methods``: a scheme and a refiner, the same names as
+:func:`freefloat.get_method` (:data:`freefloat.refinement.METHODS`)."""
 
 _SECTIONS = ("robot", "task", "method", "ipopt", "output")
 _ROBOT_KEYS = ("library", "urdf", "planar")

@@ -6,7 +6,8 @@
   :class:`HOnly`.
 * Error estimates: :class:`MidpointResidual` (the paper's), :class:`IntegrationError`
   (Patterson-Hager-Rao).
-* By name: :func:`get_refiner`, :data:`REFINERS`, :func:`get_estimate`.
+* By name: :func:`get_refiner`, :data:`REFINERS`, :func:`get_estimate`; the command line's
+  named methods (a scheme and a refiner): :func:`get_method`, :data:`METHODS`.
 """
 
 from freefloat.refinement._common import RefinerState
@@ -21,18 +22,28 @@ from freefloat.refinement.estimates import (
 )
 from freefloat.refinement.hp_adaptive import HPAdaptive
 from freefloat.refinement.ph_adaptive import PHAdaptive
-from freefloat.refinement.registry import DEFAULT_REFINER, REFINERS, get_estimate, get_refiner
+from freefloat.refinement.registry import (
+    DEFAULT_REFINER,
+    METHODS,
+    REFINERS,
+    Method,
+    get_estimate,
+    get_method,
+    get_refiner,
+)
 from freefloat.refinement.simple import HOnly, POnly
 
 __all__ = [
     "DEFAULT_REFINER",
     "ESTIMATES",
+    "METHODS",
     "REFINERS",
     "ErrorEstimate",
     "HOnly",
     "HPAdaptive",
     "IntegrationError",
     "IntervalErrors",
+    "Method",
     "MidpointResidual",
     "PHAdaptive",
     "POnly",
@@ -41,5 +52,6 @@ __all__ = [
     "Refiner",
     "RefinerState",
     "get_estimate",
+    "get_method",
     "get_refiner",
 ]

@@ -113,3 +113,75 @@ def _construct(cls: type, where: str, options: dict[str, Any]) -> Any:
                 describe(f"{where}: option", f"one of {fields}", option, _suggest(option, fields))
             )
     return cls(**options)
+
+
+METHODS: dict[str, tuple[str, str]] = {
+    "hp-radau": ("radau", "hp-adaptive"),
+    "ph-radau": ("radau", "ph-adaptive"),
+    "gpm": ("gauss", "p-only"),
+    "p-radau": ("radau", "p-only"),
+    "h-radau": ("radau", "h-only"),
+}
+"""Named methods, ``name -> (scheme, refiner)``: the names of the command line's ``--method``.
+
+``hp-radau`` is the seed paper's hp-RPM, ``gpm`` its Gauss pseudospectral baseline (one
+interval whose degree is raised), ``ph-radau`` the ph method of Patterson, Hager & Rao (2015).
+"""
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+    """A transcription scheme and a refiner, as :func:`freefloat.solve` takes them.
+
+    ``ff.solve(problem, mesh, scheme=m.scheme, refiner=m.refiner)``, or unpacked:
+    ``scheme, refiner = ff.get_method("gpm", tolerance=1e-6)``.
+    """
+
+    name: str
+    scheme: Any
+    refiner: Refiner
+
+    def __iter__(self):
+        return iter((self.scheme, self.refiner))
+
+
+def get_method(name: str, /, *, control_continuity: bool = False, **options: Any) -> Method:
+    """A named method (:data:`METHODS`): its scheme and its refiner with ``options``.
+
+    Parameters
+    ----------
+    name : str
+        ``"hp-radau"``, ``"ph-radau"``, ``"gpm"``, ``"p-radau"`` or ``"h-radau"``.
+    control_continuity : bool
+        Radau only: the control's continuity constraints (see :class:`freefloat.Radau`).
+    **options
+        Options of the refiner, e.g. ``tolerance=1e-6``.
+
+    Examples
+    --------
+    >>> scheme, refiner = get_method("gpm", tolerance=1e-6)
+    >>> type(scheme).__name__, type(refiner).__name__, refiner.tolerance
+    ('Gauss', 'POnly', 1e-06)
+    """
+    from freefloat.transcription import Gauss, Radau
+
+    key = _normalise(name) if isinstance(name, str) else name
+    if key not in METHODS:
+        raise ProblemDefinitionError(
+            describe("method", f"one of {list(METHODS)}", name, _suggest(str(key), [*METHODS]))
+        )
+    scheme_name, refiner_name = METHODS[key]
+    if scheme_name == "gauss":
+        if control_continuity:
+            raise ProblemDefinitionError(
+                describe(
+                    f"method '{key}': control_continuity",
+                    "False (a Gauss scheme has no control continuity constraints)",
+                    control_continuity,
+                    "drop it, or use a Radau method.",
+                )
+            )
+        scheme = Gauss()
+    else:
+        scheme = Radau(control_continuity=control_continuity)
+    return Method(key, scheme, get_refiner(refiner_name, **options))

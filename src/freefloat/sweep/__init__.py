@@ -14,8 +14,8 @@ running Dask cluster given its scheduler address. See ``docs/sweeps.md``.
 Example
 -------
 >>> from freefloat.sweep import load_sweep, run_sweep          # doctest: +SKIP
->>> result = run_sweep(load_sweep("examples/sweep_seed_targets.toml"), "out/targets")
->>> result.rows[0]["base_rotation"]
+>>> result = run_sweep(load_sweep("examples/sweep_seed_targets.toml"), "out/x")  # doctest: +SKIP
+>>> result.rows[0]["base_rotation"]                             # doctest: +SKIP
 """
 
 from freefloat.sweep.figures import heatmap_axes, write_heatmaps
