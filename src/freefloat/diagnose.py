@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from freefloat.solution import Solution
+from freefloat.transcription import ConstraintBlock
 
 
 @dataclass(frozen=True)
@@ -50,70 +51,34 @@ class Violation:
 
 
 def _rows(solution: Solution) -> list[tuple[str, str, slice, np.ndarray | None]]:
-    """(phase, label, entries of g, time of each entry or None) of every named block."""
+    """(phase, label, entries of g, time of each entry or None) of every named constraint.
+
+    Read from the transcription's constraint blocks: each component of a block (a state's
+    defects, one path constraint, ...) is one named constraint, its entries strided through the
+    block's rows; entries at collocation nodes have a time.
+    """
     transcription = solution.transcription
-    problem = transcription.problem
     values = transcription.layout.unpack(np.asarray(solution.nlp.z, dtype=float))
-    blocks: list[tuple[str, str, slice, np.ndarray | None]] = []
-    for phase, layout, v in zip(problem.phases, transcription.layout.phases, values, strict=True):
+    found: list[tuple[str, str, slice, np.ndarray | None]] = []
+    for layout, v in zip(transcription.layout.phases, values, strict=True):
         times = v.t0 + np.asarray(layout.node_s) * (v.tf - v.t0)
-        functions = phase.functions
-        n_x = layout.n_states
-        for i, name in enumerate(phase.state_names):
-            # defects are node-major: entry i of every group of n_x
-            start = layout.defects.start + i
-            blocks.append(
-                (
-                    phase.name,
-                    f"defects of state '{name}'",
-                    slice(start, layout.defects.stop, n_x),
-                    times,
-                )
-            )
-        for i, name in enumerate(phase.state_names):
-            start = layout.quadrature.start + i
-            if layout.quadrature.stop > layout.quadrature.start:
-                blocks.append(
-                    (
-                        phase.name,
-                        f"end-point quadrature of state '{name}'",
-                        slice(start, layout.quadrature.stop, n_x),
-                        None,
-                    )
-                )
-        n_u = max(layout.n_controls, 1)
-        for i, name in enumerate(phase.control_names):
-            start = layout.control_continuity.start + i
-            if layout.control_continuity.stop > layout.control_continuity.start:
-                blocks.append(
-                    (
-                        phase.name,
-                        f"continuity of control '{name}'",
-                        slice(start, layout.control_continuity.stop, n_u),
-                        None,
-                    )
-                )
-        n_path = len(functions.path_names)
-        for i, name in enumerate(functions.path_names):
-            start = layout.path.start + i
-            blocks.append(
-                (
-                    phase.name,
-                    f"path constraint '{name}'",
-                    slice(start, layout.path.stop, n_path),
-                    times,
-                )
-            )
-        if layout.time_order.stop > layout.time_order.start:
-            blocks.append((phase.name, "tf - t0 >= 0", layout.time_order, None))
-        for i, name in enumerate(functions.event_names):
-            index = layout.events.start + i
-            blocks.append(
-                (phase.name, f"boundary constraint '{name}'", slice(index, index + 1), None)
-            )
-    for linkage, block in zip(problem.linkages, transcription.layout.linkages, strict=True):
-        blocks.append(("", f"linkage '{linkage.name}'", block, None))
-    return blocks
+        for block in layout.blocks:
+            found += _named(layout.name, block, times)
+    for block in transcription.layout.linkage_blocks:
+        found += _named("", block, None)
+    return found
+
+
+def _named(
+    phase: str, block: ConstraintBlock, times: np.ndarray | None
+) -> list[tuple[str, str, slice, np.ndarray | None]]:
+    """The named constraints of one block."""
+    rows, stride = block.rows, block.row_map.n_components
+    at = times if block.row_map.entries == "node" else None
+    return [
+        (phase, label, slice(rows.start + i, rows.stop, stride), at)
+        for i, label in enumerate(block.row_map.labels)
+    ]
 
 
 def violated_constraints(solution: Solution, top: int = 5, tol: float = 1e-6) -> list[Violation]:

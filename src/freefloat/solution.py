@@ -12,6 +12,7 @@ from freefloat.collocation import interpolation_matrix
 from freefloat.mesh import Mesh
 from freefloat.nlp import NLPResult
 from freefloat.transcription import Discretisation, PhaseLayout, PhaseValues, Transcription
+from freefloat.transcription.blocks import COSTATE, END_COSTATE
 
 
 @dataclass(frozen=True)
@@ -242,27 +243,38 @@ def _cost_terms(phase, disc: Discretisation, v: PhaseValues) -> tuple[dict[str, 
 def _costates(
     layout: PhaseLayout, disc: Discretisation, lam_g: np.ndarray, objective_scale: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Costates at the nodes and at ``tf`` from the defect (and Gauss quadrature) multipliers.
+    """Costates at the nodes and at ``tf`` from the defect (and end-state) multipliers.
 
     With defects ``D X - (dt/dtau) f = 0`` divided by the state scale and IPOPT's Lagrangian
     ``f + lam^T g``, stationarity in the controls gives ``lambda_i = -nu_i / w_i`` (LGR), and
     ``lambda_i = -(nu_i / w_i + mu_k)`` (LG, with ``mu_k`` the multiplier of interval ``k``'s
-    end-point quadrature), where ``nu`` are the multipliers of the unscaled defects.
+    end-state quadrature), where ``nu`` are the multipliers of the unscaled defects. The blocks
+    say which rows hold them: the ``"costate"`` block (the defects) and, where the scheme has
+    one, the ``"end_costate"`` block, whose last multiplier gives ``lambda(tf)``; without it,
+    ``lambda(tf)`` comes from the defects through the final point's column of ``D``.
     """
-    nx = layout.n_states
-    nu = lam_g[layout.defects].reshape(layout.n_nodes, nx) / layout.state_scale / objective_scale
+    nu = _multipliers(layout, COSTATE, lam_g, objective_scale)
+    assert nu is not None  # every phase has defects
     costates = -nu / disc.node_weights[:, None]
-    if layout.scheme == "gauss":
-        mu = (
-            lam_g[layout.quadrature].reshape(layout.mesh.n_intervals, nx)
-            / layout.state_scale
-            / objective_scale
-        )
+    mu = _multipliers(layout, END_COSTATE, lam_g, objective_scale)
+    if mu is None:
+        final = -(disc.differentiation[:, -1].T @ nu).ravel()
+    else:
         costates = costates - mu[disc.node_interval]
         final = -mu[-1]
-    else:
-        final = -(disc.differentiation[:, -1].T @ nu).ravel()
     return costates, np.asarray(final).ravel()
+
+
+def _multipliers(
+    layout: PhaseLayout, transfer: str, lam_g: np.ndarray, objective_scale: float
+) -> np.ndarray | None:
+    """Multipliers of the phase's block with this transfer rule, unscaled, one row per entry
+    (None if the phase has no such block)."""
+    block = layout.with_transfer(transfer)
+    if block is None:
+        return None
+    values = lam_g[block.rows].reshape(block.n_entries, layout.n_states)
+    return values / layout.state_scale / objective_scale
 
 
 __all__ = ["PhaseSolution", "Solution", "build_solution"]

@@ -176,13 +176,9 @@ class _Estimate:
         with_cost = self.cost and bool(poly.phase.functions.integral_names) and bool(wanted)
         if with_cost:
             # The integrands at the nodes too, in the same CasADi call (a call costs ~0.3 ms).
-            gauss = getattr(poly.scheme, "kind", "radau") == "gauss"
+            at_nodes = poly.scheme.at_nodes  # type: ignore[attr-defined]
             parts += [
-                (
-                    poly.time(k, poly.nodes(k)),
-                    poly.states[k][1:] if gauss else poly.states[k][:-1],
-                    poly.controls[k],
-                )
+                (poly.time(k, poly.nodes(k)), at_nodes(poly.states[k]), poly.controls[k])
                 for k in wanted
             ]
         f, integrands = _dynamics(poly, parts)

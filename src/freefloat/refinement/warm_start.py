@@ -14,6 +14,9 @@ Duals are moved as the functions they approximate, not as vectors (the new NLP h
   copied;
 * event, linkage and time-ordering multipliers, whose constraints do not depend on the mesh, are
   copied; control-continuity multipliers start at zero.
+
+Which rule moves which rows is read from the transcription's constraint blocks (each names its
+rule, :data:`freefloat.transcription.blocks.TRANSFERS`), matched by name between the two NLPs.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ import numpy as np
 from freefloat.refinement._intervals import PhasePolynomials
 from freefloat.solution import PhaseSolution, Solution
 from freefloat.transcription import PhaseValues, Transcription
+from freefloat.transcription.blocks import COSTATE, DENSITY, END_COSTATE, KEEP, ZERO
+from freefloat.transcription.layout import PhaseLayout
 
 
 def node_values(psol: PhaseSolution, table: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -73,12 +78,10 @@ def primal_values(solution: Solution, meshes, scheme) -> tuple[PhaseValues, ...]
 def _points(mesh, scheme) -> tuple[np.ndarray, np.ndarray]:
     """Normalised times of the state points and nodes of ``mesh`` (the order of
     :mod:`freefloat.transcription.layout`), without building the discretisation's matrices."""
-    gauss = scheme.kind == "gauss"
     states, nodes = [], []
     for k, n in enumerate(mesh.degrees):
         ps = scheme.points(n)
-        support = np.asarray(ps.support)
-        states.append(mesh.to_s(k, support if gauss else support[:-1]))
+        states.append(mesh.to_s(k, scheme.owned(np.asarray(ps.support))))
         nodes.append(mesh.to_s(k, np.asarray(ps.nodes)))
     states.append(np.array([1.0]))
     return np.concatenate(states), np.concatenate(nodes)
@@ -98,8 +101,11 @@ def dual_values(solution: Solution, new: Transcription) -> tuple[np.ndarray, np.
         solution.phases, old.layout.phases, new.layout.phases, new.discretisations, strict=True
     ):
         _phase_duals(psol, old_l, new_l, new_d, lam_z_old, lam_g_old, lam_z, lam_g, objective_scale)
-    for old_slice, new_slice in zip(old.layout.linkages, new.layout.linkages, strict=True):
-        lam_g[new_slice] = lam_g_old[old_slice]
+    for old_block, new_block in zip(
+        old.layout.linkage_blocks, new.layout.linkage_blocks, strict=True
+    ):
+        assert new_block.transfer == KEEP
+        lam_g[new_block.rows] = lam_g_old[old_block.rows]
     return lam_z, lam_g
 
 
@@ -115,30 +121,13 @@ def _nearest(old_s: np.ndarray, new_s: np.ndarray) -> np.ndarray:
 def _phase_duals(
     psol: PhaseSolution, old_l, new_l, new_d, lam_z_old, lam_g_old, lam_z, lam_g, objective_scale
 ) -> None:
-    nx, nu = new_l.n_states, new_l.n_controls
-    scale = new_l.state_scale * objective_scale
-    old_d = psol.discretisation
-    # Defects (and Gauss quadrature): through the costate.
-    costate = node_values(psol, psol.costates, new_l.node_s)
-    if new_l.scheme == "gauss":
-        # Each interval's end, seen from inside it (nudged left of the breakpoint).
-        ends = np.asarray(new_l.mesh.breakpoints[1:]) - 1e-12 * np.min(new_l.mesh.widths)
-        mu = -psol.costate(psol.t0 + (psol.tf - psol.t0) * ends)
-        nu_new = -(costate + mu[new_l.node_interval]) * new_l.node_weights[:, None]
-        lam_g[new_l.quadrature] = (mu * scale).ravel()
-    else:
-        nu_new = -costate * new_l.node_weights[:, None]
-    lam_g[new_l.defects] = (nu_new * scale).ravel()
-
     # Densities (path constraints, bounds at nodes): nearest old node, reweighted.
-    old_w = old_l.node_weights * old_d.node_half_width
+    old_w = old_l.node_weights * psol.discretisation.node_half_width
     new_w = new_l.node_weights * new_d.node_half_width
     near = _nearest(old_l.node_s, new_l.node_s)
     ratio = (new_w / old_w[near])[:, None]
-    n_path_old = (old_l.path.stop - old_l.path.start) // max(old_l.n_nodes, 1)
-    if n_path_old:
-        old_path = lam_g_old[old_l.path].reshape(old_l.n_nodes, n_path_old)
-        lam_g[new_l.path] = (old_path[near] * ratio).ravel()
+    _constraint_duals(psol, old_l, new_l, near, ratio, lam_g_old, lam_g, objective_scale)
+    nx, nu = new_l.n_states, new_l.n_controls
     if nu:
         old_u = lam_z_old[old_l.controls].reshape(old_l.n_nodes, nu)
         lam_z[new_l.controls] = (old_u[near] * ratio).ravel()
@@ -159,12 +148,48 @@ def _phase_duals(
     new_x[0], new_x[-1] = old_x[0], old_x[-1]
     lam_z[new_l.states] = new_x.ravel()
 
-    # Mesh-independent blocks: copied.
-    for name in ("parameters",):
-        lam_z[getattr(new_l, name)] = lam_z_old[getattr(old_l, name)]
+    # Mesh-independent variables: copied.
+    lam_z[new_l.parameters] = lam_z_old[old_l.parameters]
     for index in ("t0", "tf"):
         i_old, i_new = getattr(old_l, index), getattr(new_l, index)
         if i_old is not None and i_new is not None:
             lam_z[i_new] = lam_z_old[i_old]
-    for block in ("time_order", "events"):
-        lam_g[getattr(new_l, block)] = lam_g_old[getattr(old_l, block)]
+
+
+def _constraint_duals(
+    psol: PhaseSolution,
+    old_l: PhaseLayout,
+    new_l: PhaseLayout,
+    near: np.ndarray,
+    ratio: np.ndarray,
+    lam_g_old: np.ndarray,
+    lam_g: np.ndarray,
+    objective_scale: float,
+) -> None:
+    """Each constraint block's multipliers by its transfer rule."""
+    scale = new_l.state_scale * objective_scale
+    # Defects (and an end-state block): through the costate.
+    costate = node_values(psol, psol.costates, new_l.node_s)
+    mu = None if new_l.with_transfer(END_COSTATE) is None else _end_multipliers(psol, new_l)
+    for block in new_l.blocks:
+        old = old_l.block(block.name)
+        if block.transfer == COSTATE:
+            shifted = costate if mu is None else costate + mu[new_l.node_interval]
+            nu_new = -shifted * new_l.node_weights[:, None]
+            lam_g[block.rows] = (nu_new * scale).ravel()
+        elif block.transfer == END_COSTATE and mu is not None:
+            lam_g[block.rows] = (mu * scale).ravel()
+        elif block.transfer == DENSITY and old is not None:
+            old_values = lam_g_old[old.rows].reshape(old.n_entries, old.row_map.n_components)
+            lam_g[block.rows] = (old_values[near] * ratio).ravel()
+        elif block.transfer == KEEP and old is not None:
+            lam_g[block.rows] = lam_g_old[old.rows]
+        else:  # restarted at zero, or no old block to move from
+            assert block.transfer in (ZERO, DENSITY, KEEP), block.transfer
+
+
+def _end_multipliers(psol: PhaseSolution, new_l: PhaseLayout) -> np.ndarray:
+    """``mu_k = -lambda`` at each interval's end, seen from inside it (nudged left of the
+    breakpoint)."""
+    ends = np.asarray(new_l.mesh.breakpoints[1:]) - 1e-12 * np.min(new_l.mesh.widths)
+    return -psol.costate(psol.t0 + (psol.tf - psol.t0) * ends)

@@ -1,5 +1,6 @@
 """Problem x Mesh x Scheme -> NLP with a documented decision-vector layout; builds, never solves."""
 
+from freefloat.transcription.blocks import ConstraintBlock, RowMap
 from freefloat.transcription.build import Transcription, guess_values, transcribe
 from freefloat.transcription.derivatives import Derivatives
 from freefloat.transcription.discretisation import Discretisation, discretise
@@ -7,6 +8,7 @@ from freefloat.transcription.layout import NLPLayout, PhaseLayout, PhaseValues
 from freefloat.transcription.schemes import Gauss, Radau, Scheme
 
 __all__ = [
+    "ConstraintBlock",
     "Derivatives",
     "Discretisation",
     "Gauss",
@@ -14,6 +16,7 @@ __all__ = [
     "PhaseLayout",
     "PhaseValues",
     "Radau",
+    "RowMap",
     "Scheme",
     "Transcription",
     "discretise",

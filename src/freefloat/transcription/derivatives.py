@@ -38,6 +38,8 @@ import scipy.sparse as sp
 from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
 from freefloat.problem import Phase
 from freefloat.transcription import jit as _jit
+from freefloat.transcription.blocks import ConstraintBlock
+from freefloat.transcription.layout import PhaseLayout
 
 DERIVATIVE_METHODS = ("nodes", "graph")
 """Values of :attr:`Derivatives.method`."""
@@ -361,6 +363,53 @@ class PhaseNodes:
     objective: np.ndarray
 
 
+def phase_nodes(
+    layout: PhaseLayout,
+    functions: NodeFunctions,
+    constants: np.ndarray,
+    column_weights: np.ndarray,
+    n_path: int,
+    n_constraints: int,
+    objective_scale: float,
+) -> PhaseNodes:
+    """One phase's part of the assembled derivatives, from its layout and its blocks.
+
+    ``column_weights`` are the nodes' quadrature weights on normalised time, ``n_path`` the
+    path-constraint outputs per node (the integrands follow them).
+    """
+    nx, nu = layout.n_states, layout.n_controls
+    n_nodes, n_out = layout.n_nodes, functions.n_outputs
+    index = np.full((n_nodes, functions.n_local), -1, dtype=np.int64)
+    index[:, :nx] = layout.states.start + layout.node_state_points[:, None] * nx + np.arange(nx)
+    node_u = np.arange(n_nodes)[:, None] * nu
+    index[:, nx : nx + nu] = layout.controls.start + node_u + np.arange(nu)
+    if layout.t0 is not None:
+        index[:, nx + nu] = layout.t0
+    if layout.tf is not None:
+        index[:, nx + nu + 1] = layout.tf
+    index[:, nx + nu + 2 :] = layout.parameters.start + np.arange(layout.n_parameters)
+    coefficients = node_coefficients(layout.blocks, n_constraints, n_nodes * n_out)
+    objective = np.zeros((n_nodes, n_out))
+    objective[:, nx + n_path :] = (column_weights * objective_scale)[:, None]
+    return PhaseNodes(functions, constants, layout.node_s, index, coefficients, objective.ravel())
+
+
+def node_coefficients(
+    blocks: tuple[ConstraintBlock, ...], n_constraints: int, n_columns: int
+) -> sp.csc_matrix:
+    """``C`` with ``g_nonlinear = C vec(r)`` on the rows of the blocks made of node outputs."""
+    rows, cols, vals = [], [], []
+    for block in blocks:
+        if block.node_terms is not None:
+            rows.append(block.rows.start + block.node_terms.rows)
+            cols.append(block.node_terms.columns)
+            vals.append(block.node_terms.values)
+    return sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(n_constraints, n_columns),
+    )
+
+
 def assemble(
     z: ca.MX,
     f: ca.MX,
@@ -392,76 +441,25 @@ def assemble(
     """
     n_z = int(z.numel())
     n_g = int(linear_jacobian.size1())
-    z_padded = ca.vertcat(z, ca.MX.zeros(1, 1))  # index n_z: the placeholder of fixed times
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", n_g)
-
-    jac_blocks, hess_blocks, grad_blocks = [], [], []
-    grad_index: list[np.ndarray] = []
-    jac_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
-    hess_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    j_source = h_source = 0
-    for ph in phases:
-        fn, n_nodes = ph.functions, ph.node_s.size
-        index = np.where(ph.local_index < 0, n_z, ph.local_index)
-        local = ca.reshape(z_padded[index.ravel().tolist()], fn.n_local, n_nodes)
-        s = ca.DM(ph.node_s).T
-        c = ca.DM(ph.constants)
-        jac_blocks.append(ca.vec(_map(fn.jacobian, n_nodes, threads)(local, s, c)))
-        multipliers = ca.mtimes(ca.DM(_dm_sparse(ph.coefficients.T)), lam_g) + lam_f * ca.DM(
-            ph.objective
-        )
-        m = ca.reshape(multipliers, fn.n_outputs, n_nodes)
-        hess_blocks.append(ca.vec(_map(fn.hessian, n_nodes, threads)(local, s, c, m)))
-        if np.any(ph.objective):
-            weights = ca.DM(ph.objective.reshape(n_nodes, fn.n_outputs).T)
-            grad_blocks.append(ca.vec(_map(fn.gradient, n_nodes, threads)(local, s, c, weights)))
-            grad_index.append(ph.local_index.ravel())
-        jac_parts.append(_jacobian_triplets(ph, j_source))
-        hess_parts.append(_hessian_triplets(ph, h_source))
-        j_source += n_nodes * fn.jacobian_rows.size
-        h_source += n_nodes * fn.hessian_rows.size
-
-    a = sp.csc_matrix(_scipy_sparse(linear_jacobian))
-    a_coo = a.tocoo()
-    rows = np.concatenate([a_coo.row] + [p[0] for p in jac_parts]).astype(np.int64)
-    cols = np.concatenate([a_coo.col] + [p[1] for p in jac_parts]).astype(np.int64)
-    n_a = a_coo.nnz
-    sparsity, position = _csc_positions(rows, cols, n_g, n_z)
-    constant = np.bincount(position[:n_a], weights=a_coo.data, minlength=sparsity.nnz())
-    coefficient = np.concatenate([p[2] for p in jac_parts]) if jac_parts else np.zeros(0)
-    source = np.concatenate([p[3] for p in jac_parts]) if jac_parts else np.zeros(0, np.int64)
-    scatter = sp.csc_matrix(
-        (coefficient, (position[n_a:], source)), shape=(sparsity.nnz(), j_source)
-    )
-    values = ca.mtimes(_dm_sparse(scatter), ca.vertcat(*jac_blocks)) + ca.DM(constant)
-    jacobian = ca.sparsity_cast(values, sparsity)
+    nodes = _evaluated_nodes(z, phases, lam_f, lam_g, threads)
+    jacobian = _jacobian(nodes, linear_jacobian, n_z)
     if g_rest is not None:
         jacobian = jacobian + ca.jacobian(g_rest, z)
-
-    h_rows = np.concatenate([p[0] for p in hess_parts]).astype(np.int64)
-    h_cols = np.concatenate([p[1] for p in hess_parts]).astype(np.int64)
-    h_source_index = np.concatenate([p[2] for p in hess_parts]).astype(np.int64)
-    h_sparsity, h_position = _csc_positions(h_rows, h_cols, n_z, n_z)
-    h_scatter = sp.csc_matrix(
-        (np.ones(h_position.size), (h_position, h_source_index)),
-        shape=(h_sparsity.nnz(), h_source),
-    )
-    h_values = ca.mtimes(_dm_sparse(h_scatter), ca.vertcat(*hess_blocks))
-    hessian = ca.sparsity_cast(h_values, h_sparsity)
+    hessian = _hessian(nodes, n_z)
     rest = lam_f * f_rest + (ca.dot(lam_g, g_rest) if g_rest is not None else 0)
     if ca.depends_on(rest, z):
         hessian = hessian + ca.triu(ca.hessian(rest, z)[0])
-
     gradient = ca.gradient(f_rest, z) if ca.depends_on(f_rest, z) else ca.MX.zeros(n_z, 1)
-    if grad_blocks:
-        target = np.concatenate(grad_index)
+    if nodes.gradient:
+        target = np.concatenate(nodes.gradient_index)
         keep = target >= 0
         gather = sp.csc_matrix(
             (np.ones(int(keep.sum())), (target[keep], np.flatnonzero(keep))),
             shape=(n_z, target.size),
         )
-        gradient = gradient + ca.mtimes(_dm_sparse(gather), ca.vertcat(*grad_blocks))
+        gradient = gradient + ca.mtimes(_dm_sparse(gather), ca.vertcat(*nodes.gradient))
 
     p = ca.MX.sym("p", 0, 1)
     grad_f = ca.Function(
@@ -476,6 +474,86 @@ def assemble(
         ["triu_hess_gamma_x_x"],
     )
     return grad_f, jac_g, hess_lag
+
+
+@dataclass
+class _EvaluatedNodes:
+    """The mapped node Functions of every phase, and where their nonzeros go."""
+
+    jacobian: list[ca.MX]
+    hessian: list[ca.MX]
+    gradient: list[ca.MX]
+    gradient_index: list[np.ndarray]
+    jacobian_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+    hessian_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+    n_jacobian: int
+    n_hessian: int
+
+
+def _evaluated_nodes(
+    z: ca.MX, phases: list[PhaseNodes], lam_f: ca.MX, lam_g: ca.MX, threads: int
+) -> _EvaluatedNodes:
+    """Each phase's node Functions mapped over its nodes, on the NLP's variables."""
+    n_z = int(z.numel())
+    z_padded = ca.vertcat(z, ca.MX.zeros(1, 1))  # index n_z: the placeholder of fixed times
+    out = _EvaluatedNodes([], [], [], [], [], [], 0, 0)
+    for ph in phases:
+        fn, n_nodes = ph.functions, ph.node_s.size
+        index = np.where(ph.local_index < 0, n_z, ph.local_index)
+        local = ca.reshape(z_padded[index.ravel().tolist()], fn.n_local, n_nodes)
+        s = ca.DM(ph.node_s).T
+        c = ca.DM(ph.constants)
+        out.jacobian.append(ca.vec(_map(fn.jacobian, n_nodes, threads)(local, s, c)))
+        multipliers = ca.mtimes(ca.DM(_dm_sparse(ph.coefficients.T)), lam_g) + lam_f * ca.DM(
+            ph.objective
+        )
+        m = ca.reshape(multipliers, fn.n_outputs, n_nodes)
+        out.hessian.append(ca.vec(_map(fn.hessian, n_nodes, threads)(local, s, c, m)))
+        if np.any(ph.objective):
+            weights = ca.DM(ph.objective.reshape(n_nodes, fn.n_outputs).T)
+            mapped = _map(fn.gradient, n_nodes, threads)
+            out.gradient.append(ca.vec(mapped(local, s, c, weights)))
+            out.gradient_index.append(ph.local_index.ravel())
+        out.jacobian_parts.append(_jacobian_triplets(ph, out.n_jacobian))
+        out.hessian_parts.append(_hessian_triplets(ph, out.n_hessian))
+        out.n_jacobian += n_nodes * fn.jacobian_rows.size
+        out.n_hessian += n_nodes * fn.hessian_rows.size
+    return out
+
+
+def _jacobian(nodes: _EvaluatedNodes, linear_jacobian: ca.DM, n_z: int) -> ca.MX:
+    """``A + C blkdiag(dr_j/dv_j) P``: the constant part plus the scattered node nonzeros."""
+    n_g = int(linear_jacobian.size1())
+    parts = nodes.jacobian_parts
+    a = sp.csc_matrix(_scipy_sparse(linear_jacobian))
+    a_coo = a.tocoo()
+    rows = np.concatenate([a_coo.row] + [p[0] for p in parts]).astype(np.int64)
+    cols = np.concatenate([a_coo.col] + [p[1] for p in parts]).astype(np.int64)
+    n_a = a_coo.nnz
+    sparsity, position = _csc_positions(rows, cols, n_g, n_z)
+    constant = np.bincount(position[:n_a], weights=a_coo.data, minlength=sparsity.nnz())
+    coefficient = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
+    source = np.concatenate([p[3] for p in parts]) if parts else np.zeros(0, np.int64)
+    scatter = sp.csc_matrix(
+        (coefficient, (position[n_a:], source)), shape=(sparsity.nnz(), nodes.n_jacobian)
+    )
+    values = ca.mtimes(_dm_sparse(scatter), ca.vertcat(*nodes.jacobian)) + ca.DM(constant)
+    return ca.sparsity_cast(values, sparsity)
+
+
+def _hessian(nodes: _EvaluatedNodes, n_z: int) -> ca.MX:
+    """``P' blkdiag(d2/dv_j2 (m_j' r_j)) P``, upper triangle, from the scattered nodes."""
+    parts = nodes.hessian_parts
+    h_rows = np.concatenate([p[0] for p in parts]).astype(np.int64)
+    h_cols = np.concatenate([p[1] for p in parts]).astype(np.int64)
+    h_source_index = np.concatenate([p[2] for p in parts]).astype(np.int64)
+    h_sparsity, h_position = _csc_positions(h_rows, h_cols, n_z, n_z)
+    h_scatter = sp.csc_matrix(
+        (np.ones(h_position.size), (h_position, h_source_index)),
+        shape=(h_sparsity.nnz(), nodes.n_hessian),
+    )
+    h_values = ca.mtimes(_dm_sparse(h_scatter), ca.vertcat(*nodes.hessian))
+    return ca.sparsity_cast(h_values, h_sparsity)
 
 
 def _map(function: ca.Function, n: int, threads: int) -> ca.Function:

@@ -7,13 +7,16 @@ solution to interpolate.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 
 from freefloat.collocation import interpolation_matrix
 from freefloat.mesh import Mesh
-from freefloat.transcription.schemes import Scheme
+
+if TYPE_CHECKING:
+    from freefloat.transcription.schemes import Scheme
 
 
 @dataclass(frozen=True)
@@ -58,10 +61,14 @@ class Discretisation:
     interval_end: np.ndarray
     control_extrapolation: sp.csr_matrix
 
+    @property
+    def n_intervals(self) -> int:
+        """Number of mesh intervals."""
+        return len(self.interval_nodes)
+
 
 def discretise(mesh: Mesh, scheme: Scheme) -> Discretisation:
     """Build the :class:`Discretisation` of ``mesh`` under ``scheme``."""
-    gauss = scheme.kind == "gauss"
     state_s: list[np.ndarray] = []
     node_s, node_interval, node_state, node_w, node_h = [], [], [], [], []
     interval_points: list[np.ndarray] = []
@@ -76,13 +83,13 @@ def discretise(mesh: Mesh, scheme: Scheme) -> Discretisation:
         ps = scheme.points(n)
         half = 0.5 * mesh.widths[k]
         # Support points of this interval in the global state-point numbering.
-        own = ps.support if gauss else ps.support[:-1]  # points this interval owns
+        own = scheme.owned(ps.support)
         support_idx = np.arange(point, point + n + 1)
         state_s.append(mesh.to_s(k, own))
         node_idx = np.arange(node, node + n)
         node_s.append(mesh.to_s(k, ps.nodes))
         node_interval.append(np.full(n, k))
-        node_state.append(support_idx[1:] if gauss else support_idx[:-1])
+        node_state.append(scheme.at_nodes(support_idx))
         node_w.append(ps.weights)
         node_h.append(np.full(n, half))
         interval_points.append(support_idx)

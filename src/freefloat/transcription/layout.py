@@ -20,11 +20,14 @@ point of each interval is the first point of the next). Gauss: for every interva
 followed by its LG points, then the phase's final point (each interval's end state, reached by
 quadrature, is the next interval's ``-1`` point).
 
-The constraint vector ``g`` is, phase after phase: collocation defects (``n_x * n_nodes``,
-node-major, divided by the state scale), Gauss end-point quadrature constraints
-(``n_x * n_intervals``), control continuity (Radau option, ``n_u * (n_intervals - 1)``), path
-constraints (``n_path * n_nodes``, node-major), ``tf - t0 >= 0`` when the times are free, event
-constraints; then the linkages.
+The constraint vector ``g`` is, phase after phase, the phase's list of named constraint blocks
+(:class:`~freefloat.transcription.blocks.ConstraintBlock`, in this order): ``"defects"``
+(collocation defects, ``n_x * n_nodes``, node-major, divided by the state scale), the scheme's
+own blocks (Gauss: ``"gauss_end_state"``, the end-point quadrature constraints,
+``n_x * n_intervals``; Radau with the option: ``"control_continuity"``,
+``n_u * (n_intervals - 1)``), ``"path"`` (``n_path * n_nodes``, node-major), ``"time_order"``
+(``tf - t0 >= 0`` when the times are free and their ranges overlap), ``"events"``; then one
+``"linkage:<name>"`` block per linkage. A block that would have no rows is left out.
 """
 
 from __future__ import annotations
@@ -34,6 +37,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from freefloat.mesh import Mesh
+from freefloat.transcription.blocks import (
+    CONTROL_CONTINUITY,
+    DEFECTS,
+    END_STATE,
+    EVENTS,
+    PATH,
+    TIME_ORDER,
+    ConstraintBlock,
+)
 
 
 @dataclass(frozen=True)
@@ -72,8 +84,8 @@ class PhaseLayout:
         : ndarray
     time_scale, time_shift : float
         Scaling of free times.
-    defects, quadrature, control_continuity, path, time_order, events : slice
-        Blocks of ``g``.
+    blocks : tuple of ConstraintBlock
+        The phase's blocks of ``g``, in order (see :meth:`block`, :meth:`rows`).
     """
 
     name: str
@@ -104,12 +116,7 @@ class PhaseLayout:
     parameter_shift: np.ndarray
     time_scale: float
     time_shift: float
-    defects: slice
-    quadrature: slice
-    control_continuity: slice
-    path: slice
-    time_order: slice
-    events: slice
+    blocks: tuple[ConstraintBlock, ...]
 
     @property
     def n_state_points(self) -> int:
@@ -120,6 +127,50 @@ class PhaseLayout:
     def n_nodes(self) -> int:
         """Number of collocation nodes."""
         return int(self.node_s.size)
+
+    def block(self, name: str) -> ConstraintBlock | None:
+        """The block called ``name``, or None if this phase has none."""
+        return next((b for b in self.blocks if b.name == name), None)
+
+    def with_transfer(self, transfer: str) -> ConstraintBlock | None:
+        """The first block whose multipliers move by ``transfer`` (see
+        :data:`~freefloat.transcription.blocks.TRANSFERS`), or None."""
+        return next((b for b in self.blocks if b.transfer == transfer), None)
+
+    def rows(self, name: str) -> slice:
+        """Rows in ``g`` of the block called ``name`` (empty if this phase has none)."""
+        block = self.block(name)
+        return slice(0, 0) if block is None else block.rows
+
+    @property
+    def defects(self) -> slice:
+        """Rows of the collocation defects."""
+        return self.rows(DEFECTS)
+
+    @property
+    def quadrature(self) -> slice:
+        """Rows of the Gauss end-point quadrature constraints (empty for Radau)."""
+        return self.rows(END_STATE)
+
+    @property
+    def control_continuity(self) -> slice:
+        """Rows of the control-continuity constraints (empty unless asked for)."""
+        return self.rows(CONTROL_CONTINUITY)
+
+    @property
+    def path(self) -> slice:
+        """Rows of the path constraints."""
+        return self.rows(PATH)
+
+    @property
+    def time_order(self) -> slice:
+        """Row of ``tf - t0 >= 0`` (empty when not needed)."""
+        return self.rows(TIME_ORDER)
+
+    @property
+    def events(self) -> slice:
+        """Rows of the event (boundary) constraints."""
+        return self.rows(EVENTS)
 
     def unpack(self, z: np.ndarray) -> PhaseValues:
         """Physical (unscaled) values of this phase in the decision vector ``z``."""
@@ -173,18 +224,28 @@ class NLPLayout:
     Attributes
     ----------
     phases : tuple of PhaseLayout
-    linkages : tuple of slice
-        Block of ``g`` of each linkage.
+    linkage_blocks : tuple of ConstraintBlock
+        The ``"linkage:<name>"`` block of each linkage, after every phase's blocks.
     n_variables, n_constraints : int
     objective_scale : float
         The NLP minimises ``objective_scale * J``.
     """
 
     phases: tuple[PhaseLayout, ...]
-    linkages: tuple[slice, ...]
+    linkage_blocks: tuple[ConstraintBlock, ...]
     n_variables: int
     n_constraints: int
     objective_scale: float
+
+    @property
+    def linkages(self) -> tuple[slice, ...]:
+        """Rows in ``g`` of each linkage."""
+        return tuple(b.rows for b in self.linkage_blocks)
+
+    @property
+    def blocks(self) -> tuple[ConstraintBlock, ...]:
+        """Every block of ``g``, in order."""
+        return tuple(b for p in self.phases for b in p.blocks) + self.linkage_blocks
 
     def unpack(self, z: np.ndarray) -> tuple[PhaseValues, ...]:
         """Physical values of every phase."""
