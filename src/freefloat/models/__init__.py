@@ -1,13 +1,15 @@
 """Rigid-body models and free-floating dynamics (knows nothing of optimal control).
 
 The model objects are immutable constants (:class:`Body`, :class:`Joint`, :class:`Frame`,
-:class:`KinematicTree`, :class:`FreeFloatingRobot`); the algorithms live in small modules
-(:mod:`~freefloat.models.spatial`, :mod:`~freefloat.models.kinematics`,
+:class:`KinematicTree`, :class:`FreeFloatingRobot`). The rigid-body algorithms live in small
+modules (:mod:`~freefloat.models.spatial`, :mod:`~freefloat.models.kinematics`,
 :mod:`~freefloat.models.momentum`, :mod:`~freefloat.models.crba`,
-:mod:`~freefloat.models.dynamics`, :mod:`~freefloat.models.quaternion`), written once on CasADi
-matrix types and therefore evaluated on numbers (``DM``) and on symbols (``SX``, ``MX``) alike.
-A robot's numeric API evaluates its cached CasADi Functions (``robot.functions``) and returns numpy
-arrays. See ``docs/models.md``.
+:mod:`~freefloat.models.dynamics`, :mod:`~freefloat.models.quaternion`), and every quantity of a
+robot is one free function of :mod:`~freefloat.models.algorithms`, written once on CasADi matrix
+types and therefore evaluated on numbers (``DM``) and on symbols (``SX``, ``MX``) alike.
+:mod:`~freefloat.models.functions` turns each into a cached CasADi Function (``robot.functions``)
+from the table of :mod:`~freefloat.models.signatures`; the robot's numeric API evaluates those
+Functions and returns numpy arrays. See ``docs/models.md``.
 """
 
 from freefloat.models.constructors import (

@@ -1,7 +1,11 @@
 """The free-floating robot: a kinematic tree on a free base, and its numeric API.
 
-Every numeric method validates its arguments, evaluates the robot's cached CasADi Function (see
-:class:`~freefloat.models.functions.RobotFunctions`) and returns numpy float arrays.
+The quantities are written once, as free functions on CasADi types
+(:mod:`freefloat.models.algorithms`); ``robot.functions`` turns each into a cached CasADi Function
+(:class:`~freefloat.models.functions.RobotFunctions`) and ``robot.expressions`` binds them to the
+robot for ``DM``/``SX``/``MX`` arguments. Every numeric method here is one call of
+:meth:`FreeFloatingRobot._evaluate`: check each argument against its entry in
+:data:`~freefloat.models.signatures.ARGUMENTS`, evaluate the Function, return numpy float arrays.
 
 Frames and units, the same on every method:
 
@@ -22,11 +26,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
 
 from freefloat._core.errors import ModelError, describe
 from freefloat.models.functions import RobotExpressions, RobotFunctions
+from freefloat.models.signatures import ARGUMENTS, MOMENTUM, QUANTITIES
 from freefloat.models.tree import Body, Frame, Joint, KinematicTree, Placement
 
 _TOL = 1e-12
@@ -151,6 +155,14 @@ class FreeFloatingRobot:
         name = re.sub(r"[^A-Za-z0-9]+", "_", self.name).strip("_")
         return name if name[:1].isalpha() else f"robot_{name}".rstrip("_")
 
+    def __getstate__(self) -> dict[str, object]:
+        # The cached Functions hold SX symbols, which pickle refuses outside a CasADi pickle
+        # context; they are rebuilt on first use, so a robot pickles as its constants alone.
+        state = dict(self.__dict__)
+        state.pop("functions", None)
+        state.pop("expressions", None)
+        return state
+
     # -- symbolic access -----------------------------------------------------------------------
     @cached_property
     def expressions(self) -> RobotExpressions:
@@ -162,50 +174,17 @@ class FreeFloatingRobot:
         """The robot's CasADi Functions, built once each on first use."""
         return RobotFunctions(self)
 
-    # -- argument checks -----------------------------------------------------------------------
-    def _vec(self, value: object, size: int, name: str, what: str) -> np.ndarray:
-        try:
-            array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ModelError(describe(name, f"{size} numbers ({what})", value)) from None
-        if array.ndim > 1 and array.size == size and max(array.shape) == size:
-            array = array.reshape(size)
-        if array.shape != (size,):
-            raise ModelError(
-                describe(
-                    name,
-                    f"an array of shape ({size},): {what}",
-                    f"shape {array.shape}",
-                    f"pass one value per entry; robot '{self.name}' has {self.n_joints} joints "
-                    f"{list(self.joint_names)}.",
-                )
-            )
-        if not np.all(np.isfinite(array)):
-            raise ModelError(describe(name, "finite numbers", array.tolist()))
-        return array
+    # -- the numeric API: every method below evaluates one cached Function ---------------------
+    def _evaluate(self, name: str, frame: str | None = None, **values: object) -> np.ndarray:
+        """Check ``values`` (keyed by parameter name), evaluate quantity ``name``, return numpy.
 
-    def _q(self, q: object, name: str = "q") -> np.ndarray:
-        return self._vec(q, self.n_joints, name, "one entry per joint")
-
-    def _attitude(self, attitude: object | None) -> np.ndarray:
-        if attitude is None:
-            return np.array([0.0]) if self.planar else np.array([0.0, 0.0, 0.0, 1.0])
-        what = "the base angle about z, rad" if self.planar else "a quaternion [e_x, e_y, e_z, n]"
-        return self._vec(attitude, self.attitude_dim, "base_attitude", what)
-
-    def _position(self, position: object | None, name: str = "base_position") -> np.ndarray:
-        if position is None:
-            return np.zeros(self.position_dim)
-        return self._vec(position, self.position_dim, name, "a world-frame position, m")
-
-    def _twist(self, twist: object, name: str) -> np.ndarray:
-        what = "[v_x, v_y, w_z]" if self.planar else "[v0 (3), w0 (3)] in the base frame"
-        return self._vec(twist, self.twist_dim, name, what)
-
-    @staticmethod
-    def _out(value: ca.DM, matrix: bool = False) -> np.ndarray:
-        array = np.array(value.full(), dtype=float)
-        return array if matrix else array.reshape(-1)
+        A ``momentum`` that is ``None`` selects the zero-momentum Function.
+        """
+        quantity = QUANTITIES[name]
+        with_momentum = values.get(MOMENTUM) is not None
+        function = self.functions.function(name, frame, with_momentum=with_momentum)
+        args = [ARGUMENTS[p].check(self, values[p], p) for p in quantity.inputs(with_momentum)]
+        return quantity.to_numpy(function(*args), self.planar)
 
     # -- dynamics ------------------------------------------------------------------------------
     def joint_accelerations(
@@ -226,28 +205,23 @@ class FreeFloatingRobot:
         ndarray, shape (n,)
             ``qdd``, rad/s^2 (m/s^2).
         """
-        args = (self._q(q), self._q(qd, "qd"), self._q(tau, "tau"))
-        if momentum is None:
-            return self._out(self.functions.joint_accelerations(*args))
-        h = self._twist(momentum, "momentum")
-        return self._out(self.functions.joint_accelerations_with_momentum(*args, h))
+        return self._evaluate("joint_accelerations", q=q, qd=qd, tau=tau, momentum=momentum)
 
     def generalized_inertia(self, q: object) -> np.ndarray:
         """Generalized inertia ``H*(q)`` (n, n), kg m^2: the zero-momentum joint-space inertia."""
-        return self._out(self.functions.generalized_inertia(self._q(q)), matrix=True)
+        return self._evaluate("generalized_inertia", q=q)
 
     def reduced_coriolis(self, q: object, qd: object) -> np.ndarray:
         """Reduced Coriolis/centrifugal term ``c*(q, qd) = C_q qd`` (n,), N m (N)."""
-        return self._out(self.functions.reduced_coriolis(self._q(q), self._q(qd, "qd")))
+        return self._evaluate("reduced_coriolis", q=q, qd=qd)
 
     def mass_matrix(self, q: object) -> np.ndarray:
         """Floating-base mass matrix (k + n, k + n) for the velocity ``[base twist; qd]``."""
-        return self._out(self.functions.mass_matrix(self._q(q)), matrix=True)
+        return self._evaluate("mass_matrix", q=q)
 
     def bias_forces(self, q: object, qd: object, base_twist: object) -> np.ndarray:
         """Floating-base bias forces (k + n,) at a base twist (base frame), no gravity."""
-        twist = self._twist(base_twist, "base_twist")
-        return self._out(self.functions.bias_forces(self._q(q), self._q(qd, "qd"), twist))
+        return self._evaluate("bias_forces", q=q, qd=qd, base_twist=base_twist)
 
     # -- momentum and base motion --------------------------------------------------------------
     def base_twist(self, q: object, qd: object, *, momentum: object | None = None) -> np.ndarray:
@@ -256,29 +230,23 @@ class FreeFloatingRobot:
         ``v0`` is the velocity of the base frame origin. Follows from the momentum: zero by
         default, else ``momentum = [p; L_com]`` in base axes.
         """
-        q_, qd_ = self._q(q), self._q(qd, "qd")
-        if momentum is None:
-            return self._out(self.functions.base_twist(q_, qd_))
-        h = self._twist(momentum, "momentum")
-        return self._out(self.functions.base_twist_with_momentum(q_, qd_, h))
+        return self._evaluate("base_twist", q=q, qd=qd, momentum=momentum)
 
     def base_angular_velocity(
         self, q: object, qd: object, *, momentum: object | None = None
     ) -> np.ndarray:
         """Base angular velocity ``w0`` (3,) in the base frame, rad/s (planar: (1,), ``w_z``)."""
-        twist = self.base_twist(q, qd, momentum=momentum)
-        return twist[2:3] if self.planar else twist[3:6]
+        return self._evaluate("base_angular_velocity", q=q, qd=qd, momentum=momentum)
 
     def base_linear_velocity(
         self, q: object, qd: object, *, momentum: object | None = None
     ) -> np.ndarray:
         """Velocity of the base frame origin (3,) in the base frame, m/s (planar: (2,))."""
-        twist = self.base_twist(q, qd, momentum=momentum)
-        return twist[0:2] if self.planar else twist[0:3]
+        return self._evaluate("base_linear_velocity", q=q, qd=qd, momentum=momentum)
 
     def base_twist_matrix(self, q: object) -> np.ndarray:
         """``B(q)`` (k, n): zero-momentum base twist per unit joint rate, base frame."""
-        return self._out(self.functions.base_twist_matrix(self._q(q)), matrix=True)
+        return self._evaluate("base_twist_matrix", q=q)
 
     def momentum(self, q: object, qd: object, base_twist: object) -> np.ndarray:
         """Total momentum ``[p; L_com]`` (6,) (planar (3,)) of a motion, base axes.
@@ -294,38 +262,22 @@ class FreeFloatingRobot:
             Linear momentum (kg m/s) and angular momentum about the system centre of mass
             (kg m^2/s), in base axes. Rotate by the base attitude for world axes.
         """
-        twist = self._twist(base_twist, "base_twist")
-        return self._out(self.functions.momentum(self._q(q), self._q(qd, "qd"), twist))
+        return self._evaluate("momentum", q=q, qd=qd, base_twist=base_twist)
 
     def system_com(
         self, q: object, base_position: object | None = None, base_attitude: object | None = None
     ) -> np.ndarray:
         """System centre of mass, m: in the base frame, or in the world for a given base pose."""
-        com = self._out(self.functions.system_com(self._q(q)))
-        if base_position is None and base_attitude is None:
-            return com
-        return self._position(base_position) + self._rotation(base_attitude) @ com
+        # The default pose (origin, identity) maps the base-frame CoM onto itself exactly.
+        return self._evaluate(
+            "system_com_world", q=q, base_position=base_position, base_attitude=base_attitude
+        )
 
     def base_position(
         self, q: object, base_attitude: object | None = None, com: object | None = None
     ) -> np.ndarray:
         """World position of the base origin that keeps the system CoM at ``com`` (default 0)."""
-        args = (self._q(q), self._attitude(base_attitude), self._position(com, "com"))
-        return self._out(self.functions.base_position(*args))
-
-    def _rotation(self, attitude: object | None) -> np.ndarray:
-        att = self._attitude(attitude)
-        if self.planar:
-            c, s = np.cos(att[0]), np.sin(att[0])
-            return np.array([[c, -s], [s, c]])
-        x, y, z, w = att / np.linalg.norm(att)
-        return np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-            ]
-        )
+        return self._evaluate("base_position", q=q, base_attitude=base_attitude, com=com)
 
     # -- frames --------------------------------------------------------------------------------
     def frame_position(
@@ -339,16 +291,15 @@ class FreeFloatingRobot:
 
         With the default base pose (origin, identity) this is the position in the base frame.
         """
-        f = self.functions.frame_position(frame)
-        args = (self._q(q), self._position(base_position), self._attitude(base_attitude))
-        return self._out(f(*args))
+        return self._evaluate(
+            "frame_position", frame, q=q, base_position=base_position, base_attitude=base_attitude
+        )
 
     def frame_orientation(
         self, q: object, frame: str, base_attitude: object | None = None
     ) -> np.ndarray:
         """World rotation (3, 3) of a frame's axes (planar: its angle about ``z``, (1,), rad)."""
-        f = self.functions.frame_orientation(frame)
-        return self._out(f(self._q(q), self._attitude(base_attitude)), matrix=not self.planar)
+        return self._evaluate("frame_orientation", frame, q=q, base_attitude=base_attitude)
 
     def frame_jacobian(self, q: object, frame: str) -> np.ndarray:
         """Frame Jacobian (k, k + n) with respect to ``[base twist; qd]``.
@@ -356,7 +307,7 @@ class FreeFloatingRobot:
         Rows: velocity of the frame origin, then angular velocity (planar ``[v_x, v_y, w_z]``),
         expressed in base axes.
         """
-        return self._out(self.functions.frame_jacobian(frame)(self._q(q)), matrix=True)
+        return self._evaluate("frame_jacobian", frame, q=q)
 
     def generalized_jacobian(self, q: object, frame: str) -> np.ndarray:
         """Generalized Jacobian ``J*(q)`` (k, n) of a frame under zero momentum.
@@ -364,16 +315,14 @@ class FreeFloatingRobot:
         ``J* qd`` is the frame's twist (origin velocity, angular velocity; planar
         ``[v_x, v_y, w_z]``) in base axes; premultiply by ``diag(R0, R0)`` for world axes.
         """
-        return self._out(self.functions.generalized_jacobian(frame)(self._q(q)), matrix=True)
+        return self._evaluate("generalized_jacobian", frame, q=q)
 
     def attitude_derivative(self, base_attitude: object, omega0: object) -> np.ndarray:
         """Base attitude rate: quaternion derivative (4,), or ``theta_dot`` (1,) if planar.
 
         ``omega0`` is the base angular velocity in the base frame (3,) (planar (1,)), rad/s.
         """
-        omega = self._vec(omega0, 1 if self.planar else 3, "omega0", "base angular velocity")
-        f = self.functions.attitude_derivative
-        return self._out(f(self._attitude(base_attitude), omega))
+        return self._evaluate("attitude_derivative", base_attitude=base_attitude, omega0=omega0)
 
 
 def _check_planar(tree: KinematicTree) -> None:
