@@ -193,7 +193,7 @@ def test_phases_and_problems_are_immutable_once_built():
     problem = ff.Problem(phase)
     with pytest.raises(FrozenInstanceError, match=r"Phase.tf: a Phase is validated when it is"):
         phase.tf = (0, -5)  # type: ignore[misc]
-    with pytest.raises(FrozenInstanceError, match="Problem.phases"):
+    with pytest.raises(FrozenInstanceError, match=r"Problem\.phases"):
         problem.phases = ()  # type: ignore[misc]
     with pytest.raises(FrozenInstanceError):
         del phase.dynamics
@@ -211,7 +211,7 @@ def test_a_linkage_needing_equal_state_counts_says_so_by_a_flag_not_its_name():
             controls=[ff.Control("u")],
             dynamics=lambda t, x, u, p: x * 0 + u,
             t0=0.0,
-        tf=1.0,
+            tf=1.0,
         )
 
     # A user's own linkage whose name happens to start with "continuity_" maps one state only:

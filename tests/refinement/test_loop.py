@@ -81,7 +81,9 @@ def test_limits_return_tolerance_not_met_with_history(hyper_sensitive, limits, r
 def test_max_wall_time_is_honoured_inside_ipopt(hyper_sensitive):
     # The budget reaches IPOPT as its own max_wall_time: a first NLP longer than the budget
     # stops at it instead of running to the end before the limit is looked at.
-    result = ff.solve(hyper_sensitive, refiner=ff.PHAdaptive(), limits=ff.Limits(max_wall_time=1e-6))
+    result = ff.solve(
+        hyper_sensitive, refiner=ff.PHAdaptive(), limits=ff.Limits(max_wall_time=1e-6)
+    )
     assert result.stop is ff.StopReason.MAX_WALL_TIME
     assert result.status is ff.Status.ITERATION_LIMIT  # nothing solved yet: the NLP's status
     assert "Maximum_WallTime_Exceeded" in result.message
