@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from freefloat._core.checks import check_int, check_positive
 from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
 from freefloat._core.status import Status
 from freefloat.diagnose import explain
@@ -63,16 +64,15 @@ class Limits:
 
     def __post_init__(self) -> None:
         for name in ("max_mesh_iterations", "max_points"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ProblemDefinitionError(
-                    describe(f"limits: {name}", "an int >= 1", value, "e.g. 25.")
-                )
-        wall = self.max_wall_time
-        if isinstance(wall, bool) or not isinstance(wall, int | float) or not wall > 0:
-            raise ProblemDefinitionError(
-                describe("limits: max_wall_time", "seconds > 0", self.max_wall_time, "e.g. 60.")
-            )
+            check_int(getattr(self, name), f"limits: {name}", 1, example=25)
+        # inf is the default: no limit on the wall time.
+        check_positive(
+            self.max_wall_time,
+            "limits: max_wall_time",
+            include_upper=True,
+            expected="seconds > 0",
+            fix="e.g. 60.",
+        )
 
 
 @dataclass(frozen=True)

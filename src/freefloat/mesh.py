@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, describe
 
 MAX_DEGREE = 400
@@ -224,12 +225,9 @@ class Mesh:
 
 def _as_degree(value: object, index: int | None, *, what: str = "", limit: int = MAX_DEGREE) -> int:
     where = what or f"mesh: degrees[{index}]"
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ProblemDefinitionError(
-            describe(where, "an int", repr(value), "give whole numbers of collocation points.")
-        )
-    if not 1 <= int(value) <= limit:
-        raise ProblemDefinitionError(
-            describe(where, f"a value in [1, {limit}]", value, "choose a positive size.")
-        )
-    return int(value)
+    # The type and the range are told apart: 3.0 is not a whole number, 0 is one too small.
+    check_int(value, where, numpy=True, fix="give whole numbers of collocation points.")
+    expected = f"a value in [1, {limit}]"
+    return check_int(
+        value, where, 1, limit, numpy=True, expected=expected, fix="choose a positive size."
+    )

@@ -188,7 +188,7 @@ def build_solution(transcription: Transcription, result: NLPResult) -> Solution:
     ):
         integrals, mayer = _cost_terms(phase, disc, v)
         objective += mayer + sum(integrals.values())
-        costates, final = _costates(play, disc, result.lam_g, layout.objective_scale)
+        costates, final = _costates(play, disc, result.lam_g)
         duration = v.tf - v.t0
         phases.append(
             PhaseSolution(
@@ -241,7 +241,7 @@ def _cost_terms(phase, disc: Discretisation, v: PhaseValues) -> tuple[dict[str, 
 
 
 def _costates(
-    layout: PhaseLayout, disc: Discretisation, lam_g: np.ndarray, objective_scale: float
+    layout: PhaseLayout, disc: Discretisation, lam_g: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Costates at the nodes and at ``tf`` from the defect (and end-state) multipliers.
 
@@ -253,10 +253,10 @@ def _costates(
     one, the ``"end_costate"`` block, whose last multiplier gives ``lambda(tf)``; without it,
     ``lambda(tf)`` comes from the defects through the final point's column of ``D``.
     """
-    nu = _multipliers(layout, COSTATE, lam_g, objective_scale)
+    nu = _multipliers(layout, COSTATE, lam_g)
     assert nu is not None  # every phase has defects
     costates = -nu / disc.node_weights[:, None]
-    mu = _multipliers(layout, END_COSTATE, lam_g, objective_scale)
+    mu = _multipliers(layout, END_COSTATE, lam_g)
     if mu is None:
         final = -(disc.differentiation[:, -1].T @ nu).ravel()
     else:
@@ -265,16 +265,14 @@ def _costates(
     return costates, np.asarray(final).ravel()
 
 
-def _multipliers(
-    layout: PhaseLayout, transfer: str, lam_g: np.ndarray, objective_scale: float
-) -> np.ndarray | None:
+def _multipliers(layout: PhaseLayout, transfer: str, lam_g: np.ndarray) -> np.ndarray | None:
     """Multipliers of the phase's block with this transfer rule, unscaled, one row per entry
     (None if the phase has no such block)."""
     block = layout.with_transfer(transfer)
     if block is None:
         return None
     values = lam_g[block.rows].reshape(block.n_entries, layout.n_states)
-    return values / layout.state_scale / objective_scale
+    return values / layout.state_scale
 
 
 __all__ = ["PhaseSolution", "Solution", "build_solution"]

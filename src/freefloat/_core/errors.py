@@ -97,7 +97,9 @@ def describe(where: str, expected: str, given: object, fix: str | None = None) -
     fix : str, optional
         One sentence telling the user how to correct it.
     """
-    given_text = shorten(given) if isinstance(given, str) else excerpt(given)
+    # A string may already be an excerpt ("...'... (1002 characters)"): the margin keeps its
+    # count instead of cutting it again and counting the excerpt.
+    given_text = shorten(given, MAX_SHOWN + 40) if isinstance(given, str) else excerpt(given)
     message = f"{where}: expected {expected}, got {given_text}."
     if fix:
         message += f" Fix: {fix}"

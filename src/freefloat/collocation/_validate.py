@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, describe
 
 FloatArray = npt.NDArray[np.float64]
@@ -22,16 +23,11 @@ def as_count(value: object, name: str) -> int:
     collocation points is almost certainly a mistake. NumPy integers are accepted. The given value
     is always shown with ``repr`` so that a string ``"3"`` is not mistaken for the integer 3.
     """
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise ProblemDefinitionError(
-            describe(name, "an integer >= 1", repr(value), "pass a number of points such as 4.")
-        )
-    count = int(value)
-    if count < 1:
-        raise ProblemDefinitionError(
-            describe(name, "an integer >= 1", repr(value), "use at least one collocation point.")
-        )
-    return count
+    # One expectation, two fixes: a non-integer and a count below one are different mistakes.
+    expected = "an integer >= 1"
+    check_int(value, name, numpy=True, expected=expected, fix="pass a number of points such as 4.")
+    fix = "use at least one collocation point."
+    return check_int(value, name, 1, numpy=True, expected=expected, fix=fix)
 
 
 def as_vector(value: npt.ArrayLike, name: str) -> FloatArray:

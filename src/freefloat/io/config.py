@@ -24,7 +24,6 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import re
 import tomllib
@@ -33,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from freefloat._core.checks import check_bool, check_int, check_keys, did_you_mean, shown
 from freefloat._core.errors import ConfigError, FreefloatError, describe, excerpt, shorten
 from freefloat.io.expressions import evaluate
 from freefloat.refinement.registry import METHODS as _NAMED_METHODS
@@ -330,9 +330,8 @@ def parse_config(text: str, path: str | Path = "<config>") -> Config:
 
 
 def _unknown(where: str, given: str, choices) -> str:
-    # A multi-megabyte name is neither echoed nor compared (difflib is quadratic in its length).
-    close = difflib.get_close_matches(given, list(choices), n=1) if len(given) < 1000 else []
-    hint = f" Did you mean '{close[0]}'?" if close else ""
+    # A multi-megabyte name is echoed as an excerpt (and did_you_mean does not compare it).
+    hint = did_you_mean(given, choices)
     return f"{where}: unknown value {excerpt(given)}; expected one of {sorted(choices)}.{hint}"
 
 
@@ -346,19 +345,10 @@ class _Reader:
         return f"{self.file}:{key}"
 
     def fail(self, key: str, expected: str, given: object, fix: str) -> ConfigError:
-        # "<missing>"-style placeholders are shown as they are, values as a bounded repr.
-        shown = given if isinstance(given, str) and given.startswith("<") else excerpt(given)
-        return ConfigError(describe(self.where(key), expected, shown, fix))
+        return ConfigError(describe(self.where(key), expected, shown(given), fix))
 
     def keys(self, table: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
-        for key in table:
-            if key not in allowed:
-                close = difflib.get_close_matches(key, allowed, n=1) if len(key) < 1000 else []
-                hint = f" Did you mean '{close[0]}'?" if close else ""
-                raise ConfigError(
-                    f"{self.where(shorten(prefix + key))}: unknown key {excerpt(key)}.{hint} "
-                    f"Allowed here: {', '.join(allowed)}."
-                )
+        check_keys(table, allowed, self.file, prefix)
 
     def table(self, data: Mapping[str, Any], key: str, *, optional: bool = False, prefix: str = ""):
         value = data.get(key, {} if optional else None)
@@ -406,14 +396,14 @@ class _Reader:
         return number
 
     def integer(self, value: Any, key: str, low: int = 1, high: int = 10**7) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-            raise self.fail(key, f"an integer in [{low}, {high}]", value, f"e.g. {max(low, 10)}.")
-        return value
+        example = max(low, 10)
+        return check_int(
+            value, self.where(key), low, high, example, noun="an integer", error=ConfigError
+        )
 
     def boolean(self, value: Any, key: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(key, "true or false", value, "write true or false (no quotes).")
-        return value
+        fix = "write true or false (no quotes)."
+        return check_bool(value, self.where(key), fix=fix, error=ConfigError)
 
     def string(self, value: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
         if not isinstance(value, str):
@@ -512,10 +502,9 @@ class _Reader:
             return name
         known = robots.names()
         if name not in known:
-            close = difflib.get_close_matches(name, known, n=1) if len(name) < 1000 else []
-            hint = f" Did you mean '{close[0]}'?" if close else ""
             raise ConfigError(
-                f"{self.where('robot.library')}: unknown robot {excerpt(name)}.{hint} "
+                f"{self.where('robot.library')}: unknown robot {excerpt(name)}."
+                f"{did_you_mean(name, known)} "
                 f"Expected one of {list(known)} (see `freefloat robots`)."
             )
         return name

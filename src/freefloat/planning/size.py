@@ -37,6 +37,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
+from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, describe
 
 MAX_JOINTS = 60
@@ -172,10 +173,7 @@ def check_size(robot, max_joints: int = MAX_JOINTS) -> CostEstimate:
     UserWarning
         When :attr:`CostEstimate.slow`.
     """
-    if isinstance(max_joints, bool) or not isinstance(max_joints, int) or max_joints < 1:
-        raise ProblemDefinitionError(
-            describe("task: max_joints", "an int >= 1", max_joints, f"e.g. {MAX_JOINTS}.")
-        )
+    check_int(max_joints, "task: max_joints", 1, example=MAX_JOINTS)
     n = robot.n_joints
     cost = estimate_cost(n, robot.planar)
     base = "planar" if robot.planar else "spatial"

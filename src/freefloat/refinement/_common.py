@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from freefloat._core import checks
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import MAX_DEGREE, Mesh
 from freefloat.problem import Problem
@@ -80,38 +81,19 @@ class PhasePlan:
 
 
 def check_tolerance(owner: str, tolerance: object) -> None:
-    """Raise unless ``tolerance`` is a finite number in (0, 1)."""
-    ok = isinstance(tolerance, int | float) and not isinstance(tolerance, bool)
-    if not ok or not 0 < float(tolerance) < 1 or not math.isfinite(float(tolerance)):  # type: ignore[arg-type]
-        raise ProblemDefinitionError(
-            describe(f"{owner}: tolerance", "a number in (0, 1)", tolerance, "e.g. 1e-6.")
-        )
+    """Raise unless ``tolerance`` is a number in (0, 1)."""
+    checks.check_positive(tolerance, f"{owner}: tolerance", 1.0, fix="e.g. 1e-6.")
 
 
 def check_degree(owner: str, name: str, value: object, low: int = 1) -> None:
     """Raise unless ``value`` is an int in ``[low, MAX_DEGREE]``."""
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= MAX_DEGREE:
-        raise ProblemDefinitionError(
-            describe(
-                f"{owner}: {name}",
-                f"an int in [{low}, {MAX_DEGREE}]",
-                value,
-                "choose a number of collocation points per interval.",
-            )
-        )
+    fix = "choose a number of collocation points per interval."
+    checks.check_int(value, f"{owner}: {name}", low, MAX_DEGREE, fix=fix)
 
 
 def check_positive(owner: str, name: str, value: object, upper: float = math.inf) -> None:
     """Raise unless ``value`` is a number in ``(0, upper)``."""
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    try:
-        number = float(value) if ok else math.nan  # type: ignore[arg-type]
-    except OverflowError:  # an int of 309 digits or more
-        number = math.nan
-    if not 0 < number < upper:
-        raise ProblemDefinitionError(
-            describe(f"{owner}: {name}", f"a number in (0, {upper:g})", value, "see the docs.")
-        )
+    checks.check_positive(value, f"{owner}: {name}", upper, fix="see the docs.")
 
 
 def check_estimate(owner: str, estimate: object) -> None:

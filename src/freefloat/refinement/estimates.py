@@ -25,6 +25,7 @@ from typing import ClassVar, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
+from freefloat._core.checks import check_int, check_positive
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.problem import variable_scales
 from freefloat.refinement._intervals import (
@@ -121,11 +122,7 @@ class _Estimate:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        value = self.jump_threshold
-        if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < 1:
-            raise ProblemDefinitionError(
-                describe(f"{owner}: jump_threshold", "a number in (0, 1)", value, "0.25.")
-            )
+        check_positive(self.jump_threshold, f"{owner}: jump_threshold", 1.0, fix="0.25.")
         if self.scaling not in _SCALINGS:
             raise ProblemDefinitionError(
                 describe(f"{owner}: scaling", f"one of {_SCALINGS}", self.scaling, "'relative'.")
@@ -403,16 +400,8 @@ class IntegrationError(_Estimate):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        value = self.extra_points
-        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 50:
-            raise ProblemDefinitionError(
-                describe(
-                    "IntegrationError: extra_points",
-                    "an int in [1, 50]",
-                    value,
-                    "use 1 (Patterson et al.).",
-                )
-            )
+        fix = "use 1 (Patterson et al.)."
+        check_int(self.extra_points, "IntegrationError: extra_points", 1, 50, fix=fix)
 
     def _sample(self, poly: PhasePolynomials, k: int) -> _Sample:
         n = poly.mesh.degrees[k]

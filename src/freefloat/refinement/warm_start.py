@@ -96,11 +96,10 @@ def dual_values(solution: Solution, new: Transcription) -> tuple[np.ndarray, np.
     lam_z_old, lam_g_old = solution.nlp.lam_z, solution.nlp.lam_g
     lam_z = np.zeros(new.layout.n_variables)
     lam_g = np.zeros(new.layout.n_constraints)
-    objective_scale = new.layout.objective_scale
     for psol, old_l, new_l, new_d in zip(
         solution.phases, old.layout.phases, new.layout.phases, new.discretisations, strict=True
     ):
-        _phase_duals(psol, old_l, new_l, new_d, lam_z_old, lam_g_old, lam_z, lam_g, objective_scale)
+        _phase_duals(psol, old_l, new_l, new_d, lam_z_old, lam_g_old, lam_z, lam_g)
     for old_block, new_block in zip(
         old.layout.linkage_blocks, new.layout.linkage_blocks, strict=True
     ):
@@ -119,14 +118,14 @@ def _nearest(old_s: np.ndarray, new_s: np.ndarray) -> np.ndarray:
 
 
 def _phase_duals(
-    psol: PhaseSolution, old_l, new_l, new_d, lam_z_old, lam_g_old, lam_z, lam_g, objective_scale
+    psol: PhaseSolution, old_l, new_l, new_d, lam_z_old, lam_g_old, lam_z, lam_g
 ) -> None:
     # Densities (path constraints, bounds at nodes): nearest old node, reweighted.
     old_w = old_l.node_weights * psol.discretisation.node_half_width
     new_w = new_l.node_weights * new_d.node_half_width
     near = _nearest(old_l.node_s, new_l.node_s)
     ratio = (new_w / old_w[near])[:, None]
-    _constraint_duals(psol, old_l, new_l, near, ratio, lam_g_old, lam_g, objective_scale)
+    _constraint_duals(psol, old_l, new_l, near, ratio, lam_g_old, lam_g)
     nx, nu = new_l.n_states, new_l.n_controls
     if nu:
         old_u = lam_z_old[old_l.controls].reshape(old_l.n_nodes, nu)
@@ -164,10 +163,9 @@ def _constraint_duals(
     ratio: np.ndarray,
     lam_g_old: np.ndarray,
     lam_g: np.ndarray,
-    objective_scale: float,
 ) -> None:
     """Each constraint block's multipliers by its transfer rule."""
-    scale = new_l.state_scale * objective_scale
+    scale = new_l.state_scale
     # Defects (and an end-state block): through the costate.
     costate = node_values(psol, psol.costates, new_l.node_s)
     mu = None if new_l.with_transfer(END_COSTATE) is None else _end_multipliers(psol, new_l)

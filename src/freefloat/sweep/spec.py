@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from freefloat._core.checks import check_bool, check_int, check_keys, did_you_mean, shown
 from freefloat._core.errors import ConfigError, describe, excerpt, shorten
 from freefloat.io.config import Config, load_toml, parse_config, read_text
 from freefloat.io.expressions import evaluate
@@ -222,19 +223,23 @@ class _SweepReader:
         self.path = path
 
     def fail(self, key: str, expected: str, given: Any, fix: str) -> ConfigError:
-        # "<missing>"-style placeholders are shown as they are, values as a bounded repr.
-        shown = given if isinstance(given, str) and given.startswith("<") else excerpt(given)
-        return ConfigError(describe(f"{self.path}:{key}", expected, shown, fix))
+        return ConfigError(describe(f"{self.path}:{key}", expected, shown(given), fix))
 
     def known(self, table: dict[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
-        for key in table:
-            if key not in allowed:
-                close = difflib.get_close_matches(key, allowed, n=1) if len(key) < 1000 else []
-                hint = f" Did you mean '{close[0]}'?" if close else ""
-                raise ConfigError(
-                    f"{self.path}:{shorten(prefix + key)}: unknown key {excerpt(key)}.{hint} "
-                    f"Allowed here: {', '.join(allowed)}."
-                )
+        check_keys(table, allowed, str(self.path), prefix)
+
+    def count(self, table: dict[str, Any], key: str, what: str, fix: str, prefix: str = "") -> int:
+        """``table[key]``: a number of ``what`` (cases or grid values), in [1, MAX_CASES]."""
+        return check_int(
+            table.get(key),
+            f"{self.path}:{prefix}{key}",
+            1,
+            MAX_CASES,
+            noun=f"the number of {what}, an integer",
+            fix=fix,
+            given="<missing>" if key not in table else None,
+            error=ConfigError,
+        )
 
     def base(self, data: dict[str, Any]) -> tuple[Path | None, dict[str, Any], dict[str, Any]]:
         """(base file, inline overrides, merged config data)."""
@@ -291,11 +296,9 @@ class _SweepReader:
     def mode(self, data: dict[str, Any]) -> str:
         mode = data.get("mode", "grid")
         if mode not in MODES:
-            close = difflib.get_close_matches(str(mode), MODES, n=1)
-            hint = f" Did you mean '{close[0]}'?" if close else ""
             raise ConfigError(
                 f"{self.path}:mode: unknown value {excerpt(mode)}; expected one of "
-                f"{list(MODES)}.{hint}"
+                f"{list(MODES)}.{did_you_mean(str(mode), MODES)}"
             )
         return mode
 
@@ -308,21 +311,15 @@ class _SweepReader:
                         f'combination of the axes). Fix: remove {key}, or set mode = "random".'
                     )
             return None, None
-        samples = data.get("samples")
-        if (
-            isinstance(samples, bool)
-            or not isinstance(samples, int)
-            or not (1 <= samples <= MAX_CASES)
-        ):
-            raise self.fail(
-                "samples",
-                f"the number of random cases, an integer in [1, {MAX_CASES}]",
-                "<missing>" if samples is None else samples,
-                "add e.g. samples = 20.",
-            )
-        seed = data.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise self.fail("seed", "a non-negative integer", seed, "e.g. seed = 0.")
+        samples = self.count(data, "samples", "random cases", "add e.g. samples = 20.")
+        seed = check_int(
+            data.get("seed", 0),
+            f"{self.path}:seed",
+            0,
+            expected="a non-negative integer",
+            fix="e.g. seed = 0.",
+            error=ConfigError,
+        )
         return samples, seed
 
     def axes(self, data: dict[str, Any], mode: str) -> list[Axis]:
@@ -376,9 +373,7 @@ class _SweepReader:
                     )
             low = self.number(value["low"], where + ".low")
             high = self.number(value["high"], where + ".high")
-            log = value.get("log", False)
-            if not isinstance(log, bool):
-                raise self.fail(where + ".log", "true or false", log, "write true or false.")
+            log = check_bool(value.get("log", False), f"{self.path}:{where}.log", error=ConfigError)
             if not high >= low:
                 raise self.fail(where, "low <= high", value, "swap them.")
             if log and not low > 0:
@@ -390,14 +385,8 @@ class _SweepReader:
                 )
             if mode == "random":
                 return Axis(key, steps, low=low, high=high, log=log)
-            num = value.get("num")
-            if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_CASES:
-                raise self.fail(
-                    where + ".num",
-                    "the number of grid values, an integer >= 1",
-                    "<missing>" if num is None else num,
-                    "add num = 5 (or give a list of values).",
-                )
+            fix = "add num = 5 (or give a list of values)."
+            num = self.count(value, "num", "grid values", fix, prefix=where + ".")
             points = np.geomspace(low, high, num) if log else np.linspace(low, high, num)
             return Axis(key, steps, values=tuple(float(p) for p in points))
         fix = (
@@ -434,9 +423,9 @@ class _SweepReader:
             from freefloat.io.rundir import confined_directory
 
             confined_directory(directory, f"{self.path}:output.directory")
-        figures = table.get("figures", False)
-        if not isinstance(figures, bool):
-            raise self.fail("output.figures", "true or false", figures, "write true or false.")
+        figures = check_bool(
+            table.get("figures", False), f"{self.path}:output.figures", error=ConfigError
+        )
         return {"directory": directory, "figures": figures}
 
     def combinations(

@@ -107,7 +107,6 @@ def transcribe(
         linkage_blocks=linkages,
         n_variables=int(z_offset),
         n_constraints=int(g_offset),
-        objective_scale=1.0,
     )
     values = (
         tuple(initial_values)
@@ -166,7 +165,6 @@ def _nlp(
         [z_symbol],
     )
     linear_jacobian = ca.evalf(ca.jacobian(g_linear, z_symbol))
-    scale = layout.objective_scale
     grad_f = jac_g = hess_lag = None
     if options.method == "nodes":
         nodes = [
@@ -177,24 +175,23 @@ def _nlp(
                 b.column_weights,
                 b.n_path,
                 layout.n_constraints,
-                scale,
             )
             for b in built
         ]
         has_boundary = any(block.is_boundary for block in blocks)
         grad_f, jac_g, hess_lag = assemble(
             z_symbol,
-            f * scale,
+            f,
             g,
             nodes,
             linear_jacobian,
-            f_rest * scale,
+            f_rest,
             g_rest if has_boundary else None,
             threads=options.threads,
         )
     return NLP(
         z=z_symbol,
-        f=f * scale,
+        f=f,
         g=g,
         lbz=lo,
         ubz=hi,

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
 from freefloat.problem import Phase
 from freefloat.transcription import jit as _jit
@@ -97,10 +98,7 @@ class Derivatives:
             raise ProblemDefinitionError(
                 describe("derivatives: jit", "True, False or 'auto'", repr(self.jit), None)
             )
-        if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1:
-            raise ProblemDefinitionError(
-                describe("derivatives: threads", "an int >= 1", repr(self.threads), "e.g. 2.")
-            )
+        check_int(self.threads, "derivatives: threads", 1, example=2)
         if isinstance(self.flags, str):
             flags: tuple = (self.flags,)
         else:
@@ -370,7 +368,6 @@ def phase_nodes(
     column_weights: np.ndarray,
     n_path: int,
     n_constraints: int,
-    objective_scale: float,
 ) -> PhaseNodes:
     """One phase's part of the assembled derivatives, from its layout and its blocks.
 
@@ -390,7 +387,7 @@ def phase_nodes(
     index[:, nx + nu + 2 :] = layout.parameters.start + np.arange(layout.n_parameters)
     coefficients = node_coefficients(layout.blocks, n_constraints, n_nodes * n_out)
     objective = np.zeros((n_nodes, n_out))
-    objective[:, nx + n_path :] = (column_weights * objective_scale)[:, None]
+    objective[:, nx + n_path :] = column_weights[:, None]
     return PhaseNodes(functions, constants, layout.node_s, index, coefficients, objective.ravel())
 
 

@@ -227,15 +227,12 @@ class NLPLayout:
     linkage_blocks : tuple of ConstraintBlock
         The ``"linkage:<name>"`` block of each linkage, after every phase's blocks.
     n_variables, n_constraints : int
-    objective_scale : float
-        The NLP minimises ``objective_scale * J``.
     """
 
     phases: tuple[PhaseLayout, ...]
     linkage_blocks: tuple[ConstraintBlock, ...]
     n_variables: int
     n_constraints: int
-    objective_scale: float
 
     @property
     def linkages(self) -> tuple[slice, ...]:
