@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint unit bench fuzz clean
+.PHONY: install demo test test-fast lint unit bench fuzz clean
 
 install: $(STAMP)
 
@@ -28,6 +28,11 @@ unit: install
 	$(BIN)/python -m pytest -n 2 -q
 
 test: lint unit
+
+# The fast tier: everything but the tests marked `slow` (Dask clusters, subprocesses, fuzzing,
+# figures and long solves); for the edit-test loop. `make test` runs them all.
+test-fast: install
+	$(BIN)/python -m pytest -n 2 -q -m "not slow"
 
 # Benchmarks live outside the test suite; each writes benchmarks/results/NAME.md and .json.
 bench: install

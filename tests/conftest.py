@@ -97,3 +97,34 @@ def reference() -> SimpleNamespace:
         lqr_objective=lqr_objective,
         lqr_costate=lqr_costate,
     )
+
+
+# Whole modules in the slow tier (`make test-fast` skips them; `make test` runs everything):
+# Dask clusters, subprocesses, fuzzing, figures, and the many-robot Pinocchio cross-checks.
+# Measured with `pytest --durations=0`: together about three quarters of the suite's time.
+SLOW_MODULES = {
+    "tests/cli/test_cli.py",
+    "tests/hardening/test_fuzz_config.py",
+    "tests/hardening/test_fuzz_problem.py",
+    "tests/hardening/test_input_classes.py",
+    "tests/hardening/test_resources.py",
+    "tests/hardening/test_security.py",
+    "tests/io/test_report_chromium.py",
+    "tests/io/test_results.py",
+    "tests/models/test_pinocchio_oracle.py",
+    "tests/models/test_signatures.py",
+    "tests/planning/test_seed_acceptance.py",
+    "tests/plotting/test_animation.py",
+    "tests/plotting/test_trajectory.py",
+    "tests/sweep/test_cluster.py",
+    "tests/sweep/test_local.py",
+}
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    for item in items:
+        if Path(item.path).resolve().relative_to(root).as_posix() in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)

@@ -81,7 +81,7 @@ def test_the_python_api_refuses_library_options_too(reference, marking_library):
             ff.solve(
                 reference.garg(),
                 ff.Mesh.uniform(2, 3),
-                ipopt={"linear_solver": "ma27", option: library},
+                ipopt={"linear_solver": "ma27", option: str(library)},
             )
     assert not mark.exists()
 
