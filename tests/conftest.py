@@ -104,6 +104,7 @@ def reference() -> SimpleNamespace:
 # Measured with `pytest --durations=0`: together about three quarters of the suite's time.
 SLOW_MODULES = {
     "tests/cli/test_cli.py",
+    "tests/hardening/test_cli_and_files.py",
     "tests/hardening/test_fuzz_config.py",
     "tests/hardening/test_fuzz_problem.py",
     "tests/hardening/test_input_classes.py",
@@ -113,11 +114,16 @@ SLOW_MODULES = {
     "tests/io/test_results.py",
     "tests/models/test_pinocchio_oracle.py",
     "tests/models/test_signatures.py",
+    "tests/models/test_simulation.py",
+    "tests/models/test_symbolic.py",
+    "tests/models/test_urdf.py",
     "tests/planning/test_seed_acceptance.py",
     "tests/plotting/test_animation.py",
     "tests/plotting/test_trajectory.py",
+    "tests/refinement/test_plots.py",
     "tests/sweep/test_cluster.py",
     "tests/sweep/test_local.py",
+    "tests/sweep/test_outputs.py",
 }
 
 
