@@ -189,6 +189,8 @@ def build_solution(transcription: Transcription, result: NLPResult) -> Solution:
         integrals, mayer = _cost_terms(phase, disc, v)
         objective += mayer + sum(integrals.values())
         costates, final = _costates(play, disc, result.lam_g)
+        if transcription.problem.maximize:  # IPOPT minimized -J: its multipliers are of -J
+            costates, final = -costates, -final
         duration = v.tf - v.t0
         phases.append(
             PhaseSolution(

@@ -244,3 +244,52 @@ def test_costate_and_objective_of_a_vector_problem(scheme):
     assert integrals["a_cost"] == pytest.approx(0.5 * math.tanh(1.0), rel=1e-9)
     assert integrals["b_cost"] == pytest.approx(0.5 * 4.0 * math.tanh(1.0), rel=1e-9)
     assert result.objective == pytest.approx(sum(integrals.values()), rel=1e-12)
+
+
+def _reach(maximize: bool) -> ff.Problem:
+    # x' = u, x(0) = 0 on [0, 1], J = x(1) - 0.5 int u^2: the maximum principle gives a costate
+    # of 1 and u = 1 (inside its bounds), so x(1) = 1 and J = 0.5 exactly, which the collocation
+    # polynomials represent exactly. Maximizing J and minimizing -J are the same problem.
+    sign = 1.0 if maximize else -1.0
+    phase = ff.Phase(
+        "reach",
+        states=[ff.State("x", bounds=(-5, 5), initial=0.0)],
+        controls=[ff.Control("u", bounds=(-2, 2))],
+        dynamics=lambda t, x, u, p: u,
+        lagrange=lambda t, x, u, p: -sign * 0.5 * u**2,
+        mayer=lambda t0, x0, tf, xf, p: sign * xf[0],
+        t0=0.0,
+        tf=1.0,
+    )
+    return ff.Problem(phase, maximize=maximize)
+
+
+@pytest.mark.parametrize("derivatives", ["nodes", "graph"])
+def test_maximize_needs_no_sign_flipped_by_hand(derivatives):
+    best = ff.solve(_reach(True), ff.Mesh.uniform(2, 4), derivatives=derivatives)
+    negated = ff.solve(_reach(False), ff.Mesh.uniform(2, 4), derivatives=derivatives)
+    assert best.success and negated.success
+    assert best.objective == pytest.approx(0.5, abs=1e-9)
+    assert negated.objective == pytest.approx(-0.5, abs=1e-9)
+    # The control at each interval's first Radau node carries the smallest quadrature weight, so
+    # IPOPT's tolerance (1e-8 on the scaled KKT conditions) fixes it only to about 2e-7 here.
+    np.testing.assert_allclose(best.phase().controls, 1.0, atol=1e-6)
+    np.testing.assert_allclose(best.phase().controls, negated.phase().controls, atol=1e-7)
+    # Costates are the sensitivities of each problem's own objective: opposite signs.
+    np.testing.assert_allclose(
+        best.phase().costates, -negated.phase().costates, rtol=1e-6, atol=1e-9
+    )
+    assert best.phase().costates[:, 0] == pytest.approx(1.0, abs=1e-6)  # d x(1) / d x(t)
+
+
+@pytest.mark.parametrize("scheme", [ff.Radau(), ff.Gauss()], ids=["radau", "gauss"])
+def test_maximize_through_refinement_and_warm_starts(scheme):
+    result = ff.solve(
+        _reach(True), ff.Mesh.uniform(2, 3), scheme=scheme, refiner=ff.PHAdaptive(tolerance=1e-7)
+    )
+    assert result.success and result.objective == pytest.approx(0.5, abs=1e-9)
+
+
+def test_maximize_must_be_a_bool():
+    with pytest.raises(ff.ProblemDefinitionError, match="problem: maximize"):
+        ff.Problem(_reach(True).phases, maximize="yes")  # type: ignore[arg-type]

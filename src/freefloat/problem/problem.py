@@ -40,6 +40,10 @@ class Problem(Immutable):
         ``Linkage.continuity("burn", "coast")``.
     name : str, optional
         Used in reports.
+    maximize : bool
+        Maximize the objective instead of minimizing it. The objective is written as the math
+        says (no sign to flip by hand); ``Result.objective`` is its value, and the costates are
+        those of the maximization (the sensitivities of the optimal objective to the state).
     """
 
     def __init__(
@@ -48,8 +52,14 @@ class Problem(Immutable):
         linkages: Sequence[Linkage] = (),
         *,
         name: str = "problem",
+        maximize: bool = False,
     ) -> None:
         self.name = name
+        if not isinstance(maximize, bool):
+            raise ProblemDefinitionError(
+                describe("problem: maximize", "True or False", maximize, "e.g. maximize=True.")
+            )
+        self.maximize = maximize
         self.phases: tuple[Phase, ...] = _typed_tuple(phases, Phase, "problem: phases")
         if not self.phases:
             raise ProblemDefinitionError(

@@ -113,7 +113,7 @@ def transcribe(
         if initial_values is not None
         else tuple(guess_values(phase, d) for phase, d in zip(problem.phases, discs, strict=True))
     )
-    nlp = _nlp(built, discs, layout, values, options)
+    nlp = _nlp(built, discs, layout, values, options, -1.0 if problem.maximize else 1.0)
     return Transcription(problem, mesh_tuple, scheme, nlp, layout, discs)
 
 
@@ -143,8 +143,12 @@ def _nlp(
     layout: NLPLayout,
     values: tuple[PhaseValues, ...],
     options: Derivatives,
+    sense: float = 1.0,
 ) -> NLP:
-    """The NLP of the placed blocks, on one decision symbol, with its derivatives if asked."""
+    """The NLP of the placed blocks, on one decision symbol, with its derivatives if asked.
+
+    IPOPT minimizes: a problem to maximize gives it ``sense * J`` with ``sense = -1``.
+    """
     blocks = layout.blocks
     z = ca.vertcat(*(b.z for b in built))
     lo = np.concatenate([b.lbz for b in built])
@@ -152,8 +156,8 @@ def _nlp(
     z0 = np.clip(layout.pack(values), lo, hi)
     objective = mayer = ca.MX(0)
     for b in built:
-        objective = objective + b.objective
-        mayer = mayer + b.mayer
+        objective = objective + sense * b.objective
+        mayer = mayer + sense * b.mayer
     # The symbol must be the single MX the NLP is a function of.
     z_symbol = ca.MX.sym("z", layout.n_variables)
     g, g_linear, g_nonlinear, g_rest = (
@@ -172,7 +176,7 @@ def _nlp(
                 b.layout,
                 evaluated_functions(b.phase, options),
                 scaling_constants(b.phase, b.scaling),
-                b.column_weights,
+                sense * b.column_weights,
                 b.n_path,
                 layout.n_constraints,
             )
