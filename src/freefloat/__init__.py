@@ -22,7 +22,7 @@ from freefloat._core import (
 from freefloat._solve import DEFAULT_MESH, Limits, MeshIteration, Result, StopReason, solve
 from freefloat._version import __version__
 from freefloat.mesh import Mesh
-from freefloat.problem import (
+from freefloat.ocp import (
     BoundaryConstraint,
     Control,
     Guess,

@@ -21,7 +21,7 @@ from freefloat._core.status import Status
 from freefloat.diagnose import explain
 from freefloat.mesh import Mesh
 from freefloat.nlp import NLPSolver
-from freefloat.problem import Problem
+from freefloat.ocp import Problem
 from freefloat.refinement import RefinementStep, Refiner, get_refiner
 from freefloat.refinement.warm_start import dual_values, primal_values
 from freefloat.solution import Solution, build_solution

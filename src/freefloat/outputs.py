@@ -90,7 +90,7 @@ def write_run(
     if figures and run.result.solution is not None:
         from freefloat.plotting import animate
         from freefloat.plotting import figures as draw_figures
-        from freefloat.plotting.mesh import plot_mesh_history
+        from freefloat.plotting.mesh_history import plot_mesh_history
 
         compare: dict[str, Any] | None = None
         if comparison:

@@ -1,7 +1,7 @@
 """Python API mistakes not covered elsewhere: solve arguments, IPOPT options, PointToPoint.
 
 Each gives our exception with a message naming the argument, expected against given, and the fix
-(tests/problem/test_definition_errors.py covers Phase/State/Control/... declarations,
+(tests/ocp/test_definition_errors.py covers Phase/State/Control/... declarations,
 tests/models/test_errors.py the robot API).
 """
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
 import shutil
@@ -232,11 +231,6 @@ def test_dense_trajectory_points(run):
     assert traj["attitude"].shape == traj["omega"].shape == (11, 1)
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("freefloat.plotting.mesh") is None,
-    reason="freefloat.plotting.mesh (plot_mesh_history, the refinement engineer's) does not exist "
-    "yet; write_results(figures=True) imports it",
-)
 def test_write_results_with_figures_and_animation(run, tmp_path):
     files = write_results(tmp_path / "out", run, figures=True, animation=True)
     pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))

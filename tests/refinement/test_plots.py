@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import freefloat as ff
-from freefloat.plotting.mesh import (
+from freefloat.plotting.mesh_history import (
     interval_errors_figure,
     mesh_history_figure,
     plot_interval_errors,

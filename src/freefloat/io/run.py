@@ -16,9 +16,9 @@ from freefloat._solve import MeshIteration, Result, solve
 from freefloat.io.build import SolveSetup, build_robot, build_setup, build_task
 from freefloat.io.config import Config
 from freefloat.models import FreeFloatingRobot
+from freefloat.ocp import Problem
 from freefloat.planning import CostTerms, PointToPoint
 from freefloat.planning.size import estimate_cost
-from freefloat.problem import Problem
 from freefloat.transcription.derivatives import compiles, node_functions
 from freefloat.verify import Simulation, simulate
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._core.status import Status
-from freefloat.nlp.problem import NLP
+from freefloat.nlp.data import NLP
 
 IPOPT_DEFAULTS: dict[str, Any] = {
     "tol": 1e-8,

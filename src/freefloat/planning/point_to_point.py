@@ -24,8 +24,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.models import FreeFloatingRobot
-from freefloat.planning.size import MAX_JOINTS, check_size
-from freefloat.problem import (
+from freefloat.ocp import (
     BoundaryConstraint,
     Control,
     Guess,
@@ -34,6 +33,7 @@ from freefloat.problem import (
     Problem,
     State,
 )
+from freefloat.planning.size import MAX_JOINTS, check_size
 
 ArrayLike = Sequence[float] | np.ndarray | float
 

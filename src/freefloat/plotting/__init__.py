@@ -8,12 +8,12 @@ and safe on a machine without a display.
   errors against a simulation, torques, base attitude (the seed paper's Figs 3-6), and
   :func:`figures` to write them all.
 * :mod:`~freefloat.plotting.animation`: :func:`animate`, a GIF of the robot and its base.
-* :mod:`~freefloat.plotting.mesh`: :func:`plot_mesh_history` (interval boundaries and degrees
-  per mesh iteration) and :func:`plot_interval_errors` (estimated error per interval).
+* :mod:`~freefloat.plotting.mesh_history`: :func:`plot_mesh_history` (interval boundaries
+  and degrees per mesh iteration) and :func:`plot_interval_errors` (estimated error per interval).
 """
 
 from freefloat.plotting.animation import animate
-from freefloat.plotting.mesh import plot_interval_errors, plot_mesh_history
+from freefloat.plotting.mesh_history import plot_interval_errors, plot_mesh_history
 from freefloat.plotting.trajectory import (
     FIGURE_FILES,
     figures,

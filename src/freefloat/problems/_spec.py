@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Problem
+from freefloat.ocp import Problem
 
 KINDS = ("smooth", "bang-bang", "singular", "state-constrained")
 """Solution classes of the library problems: how fast a fixed mesh can converge on them."""

@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Control, Guess, Phase, Problem, State
+from freefloat.ocp import Control, Guess, Phase, Problem, State
 from freefloat.problems._spec import ReferenceProblem
 
 

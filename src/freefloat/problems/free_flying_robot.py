@@ -7,7 +7,7 @@ import math
 import casadi as ca
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Control, Guess, PathConstraint, Phase, Problem, State
+from freefloat.ocp import Control, Guess, PathConstraint, Phase, Problem, State
 from freefloat.problems._spec import ReferenceProblem
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Control, Guess, Phase, Problem, State
+from freefloat.ocp import Control, Guess, Phase, Problem, State
 from freefloat.problems._meshes import graded_mesh
 from freefloat.problems._spec import ReferenceProblem
 

@@ -7,7 +7,7 @@ import math
 import casadi as ca
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Control, Guess, Phase, Problem, State
+from freefloat.ocp import Control, Guess, Phase, Problem, State
 from freefloat.problems._spec import ReferenceProblem
 
 

@@ -6,7 +6,7 @@ import casadi as ca
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import Mesh
-from freefloat.problem import Control, Guess, Phase, Problem, State
+from freefloat.ocp import Control, Guess, Phase, Problem, State
 from freefloat.problems._spec import ReferenceProblem
 
 SCALE = 1e4

@@ -17,7 +17,7 @@ import numpy as np
 from freefloat._core import checks
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import MAX_DEGREE, Mesh
-from freefloat.problem import Problem
+from freefloat.ocp import Problem
 from freefloat.refinement._intervals import PhasePolynomials
 from freefloat.refinement.base import RefinementStep
 from freefloat.refinement.estimates import ErrorEstimate, IntervalErrors

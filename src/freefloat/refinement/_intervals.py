@@ -23,7 +23,7 @@ from freefloat.collocation import (
     radau_points,
 )
 from freefloat.mesh import Mesh
-from freefloat.problem import Phase
+from freefloat.ocp import Phase
 from freefloat.solution import PhaseSolution
 
 

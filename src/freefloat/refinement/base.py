@@ -20,7 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Problem
+from freefloat.ocp import Problem
 from freefloat.solution import Solution
 
 

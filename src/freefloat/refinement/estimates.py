@@ -27,7 +27,7 @@ import numpy as np
 
 from freefloat._core.checks import check_int, check_positive
 from freefloat._core.errors import ProblemDefinitionError, describe
-from freefloat.problem import variable_scales
+from freefloat.ocp import variable_scales
 from freefloat.refinement._intervals import (
     PhasePolynomials,
     end_rows,

@@ -9,7 +9,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import Mesh
-from freefloat.problem import Problem
+from freefloat.ocp import Problem
 from freefloat.refinement._common import (
     PhasePlan,
     RefinerState,

@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Problem
+from freefloat.ocp import Problem
 from freefloat.refinement._common import (
     PhasePlan,
     RefinerState,

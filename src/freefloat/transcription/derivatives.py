@@ -37,7 +37,7 @@ import scipy.sparse as sp
 
 from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
-from freefloat.problem import Phase
+from freefloat.ocp import Phase
 from freefloat.transcription import jit as _jit
 from freefloat.transcription.blocks import ConstraintBlock
 from freefloat.transcription.layout import PhaseLayout

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from freefloat.mesh import Mesh
-from freefloat.problem import Phase, variable_scales
+from freefloat.ocp import Phase, variable_scales
 from freefloat.transcription.blocks import (
     COSTATE,
     DEFECTS,

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from freefloat._core.errors import ProblemDefinitionError, describe
-from freefloat.problem.variables import INF, Interval, _check_name, as_interval
+from freefloat.ocp.variables import INF, Interval, _check_name, as_interval
 
 
 def _check_callable(function: object, where: str, signature: str) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import freefloat as ff
-from freefloat.problem import automatic_scale, variable_scales
+from freefloat.ocp import automatic_scale, variable_scales
 
 
 def _phase(**overrides) -> ff.Phase:

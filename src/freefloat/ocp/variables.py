@@ -142,7 +142,7 @@ class State:
         within ``bounds``.
     scale : float, optional
         Characteristic magnitude: the NLP works with ``(x - shift) / scale``. Default: from the
-        bounds (see :func:`freefloat.problem.scaling.automatic_scale`).
+        bounds (see :func:`freefloat.ocp.scaling.automatic_scale`).
     shift : float, optional
         Offset of the scaled variable; default from the bounds (their midpoint when finite).
     """

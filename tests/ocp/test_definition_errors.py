@@ -1,5 +1,5 @@
 """Every user mistake in a problem declaration raises ProblemDefinitionError, naming where it is,
-what was expected and what was given (freefloat.problem)."""
+what was expected and what was given (freefloat.ocp)."""
 
 from __future__ import annotations
 

@@ -3,12 +3,12 @@
 Knows nothing of meshes, solvers or robots.
 """
 
-from freefloat.problem.constraints import BoundaryConstraint, Linkage, PathConstraint
-from freefloat.problem.guess import Guess
-from freefloat.problem.phase import Phase, PhaseFunctions
-from freefloat.problem.problem import LinkageFunction, Problem
-from freefloat.problem.scaling import automatic_scale, variable_scales
-from freefloat.problem.variables import Control, Parameter, State
+from freefloat.ocp.constraints import BoundaryConstraint, Linkage, PathConstraint
+from freefloat.ocp.guess import Guess
+from freefloat.ocp.phase import Phase, PhaseFunctions
+from freefloat.ocp.problem import LinkageFunction, Problem
+from freefloat.ocp.scaling import automatic_scale, variable_scales
+from freefloat.ocp.variables import Control, Parameter, State
 
 __all__ = [
     "BoundaryConstraint",

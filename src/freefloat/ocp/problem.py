@@ -11,8 +11,8 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._core.immutable import Immutable
-from freefloat.problem.constraints import Linkage
-from freefloat.problem.phase import Phase, _call, _typed_tuple
+from freefloat.ocp.constraints import Linkage
+from freefloat.ocp.phase import Phase, _call, _typed_tuple
 
 
 @dataclass(frozen=True)

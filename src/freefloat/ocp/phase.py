@@ -12,9 +12,9 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._core.immutable import Immutable
-from freefloat.problem.constraints import BoundaryConstraint, PathConstraint
-from freefloat.problem.guess import Guess
-from freefloat.problem.variables import (
+from freefloat.ocp.constraints import BoundaryConstraint, PathConstraint
+from freefloat.ocp.guess import Guess
+from freefloat.ocp.variables import (
     Control,
     Interval,
     Parameter,

@@ -18,7 +18,7 @@ import numpy as np
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import Mesh
 from freefloat.nlp import NLP
-from freefloat.problem import Phase, Problem
+from freefloat.ocp import Phase, Problem
 from freefloat.transcription.blocks import (
     KEEP,
     LINKAGE,

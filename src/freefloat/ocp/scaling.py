@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from freefloat.problem.variables import Interval
+from freefloat.ocp.variables import Interval
 
 
 def automatic_scale(bounds: Interval) -> tuple[float, float]:
