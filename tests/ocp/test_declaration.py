@@ -159,7 +159,8 @@ def test_continuity_linkage_sizes():
     without = ff.Problem([a, b], [ff.Linkage.continuity("main", "coast", time=False)])
     assert with_time.linkage_functions[0].function.size_out(0) == (3, 1)
     assert without.linkage_functions[0].function.size_out(0) == (2, 1)
-    value = with_time.linkage_functions[0].function(2.0, [1.0, 2.0], 2.5, [1.5, 2.0])
+    # Every compiled linkage also takes both phases' parameter vectors (empty here).
+    value = with_time.linkage_functions[0].function(2.0, [1.0, 2.0], 2.5, [1.5, 2.0], [], [])
     np.testing.assert_allclose(np.asarray(value).ravel(), [0.5, 0.5, 0.0])
     assert with_time.phase_index("coast") == 1
     with pytest.raises(ff.ProblemDefinitionError, match="one of \\['main', 'coast'\\]"):
@@ -222,3 +223,26 @@ def test_a_linkage_needing_equal_state_counts_says_so_by_a_flag_not_its_name():
     assert ff.Linkage.continuity("a", "b").same_states
     with pytest.raises(ff.ProblemDefinitionError, match="the same number of states"):
         ff.Problem([phase("a", 2), phase("b", 1)], [ff.Linkage.continuity("a", "b")])
+
+
+def test_omitted_bounds_mean_equality_for_every_constraint_kind():
+    # One rule for the three kinds: no bounds, function == 0 (path constraints used to default
+    # to function <= 0).
+    path = ff.PathConstraint("on_line", lambda t, x, u, p: x[0] - x[1])
+    event = ff.BoundaryConstraint("meet", lambda t0, x0, tf, xf, p: xf[1] - x0[1])
+    link = ff.Linkage("gap", "main", "coast", lambda tf_a, xf_a, t0_b, x0_b: x0_b - xf_a)
+    assert path.bounds == event.bounds == link.bounds == (0.0, 0.0)
+    phase = _phase(path_constraints=[path], boundary_constraints=[event])
+    np.testing.assert_array_equal(phase.functions.path_bounds, [[0.0], [0.0]])
+    np.testing.assert_array_equal(phase.functions.event_bounds, [[0.0], [0.0]])
+
+
+def test_a_path_constraint_without_bounds_is_an_equality_in_the_nlp():
+    from freefloat.transcription import transcribe
+
+    phase = _phase(path_constraints=[ff.PathConstraint("on_line", lambda t, x, u, p: u[0])])
+    transcription = transcribe(ff.Problem(phase), ff.Mesh.uniform(2, 3))
+    rows = transcription.layout.phases[0].path
+    assert rows.stop - rows.start == transcription.discretisations[0].node_s.size
+    np.testing.assert_array_equal(transcription.nlp.lbg[rows], 0.0)
+    np.testing.assert_array_equal(transcription.nlp.ubg[rows], 0.0)

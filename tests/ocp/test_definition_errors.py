@@ -39,6 +39,15 @@ def _two_phases(**b_overrides) -> list[ff.Phase]:
     return [_phase("a"), _phase("b", **b)]
 
 
+def _phases_with_parameters() -> list[ff.Phase]:
+    """Phases ``a`` (parameter ``k``) and ``b`` (parameters ``m``, ``k``)."""
+    a = _phase("a", parameters=[ff.Parameter("k", bounds=(0.0, 1.0))])
+    b = _phase(
+        "b", t0=1.0, tf=2.0, parameters=[ff.Parameter("m"), ff.Parameter("k", bounds=(0.0, 1.0))]
+    )
+    return [a, b]
+
+
 def _guess(**kw) -> ff.Guess:
     return ff.Guess(**{"time": [0.0, 1.0], "states": [[0.0], [1.0]], **kw})
 
@@ -297,6 +306,13 @@ MISTAKES: list = [
         id="duplicate-phase-names",
     ),
     pytest.param(
+        lambda: ff.Problem(
+            _two_phases(), [ff.Linkage.continuity("a", "b"), ff.Linkage.continuity("a", "b")]
+        ),
+        ("problem: linkages", "distinct names", "duplicate names ['continuity_a_b']"),
+        id="duplicate-linkage-names",
+    ),
+    pytest.param(
         lambda: ff.Problem(_two_phases(), [ff.Linkage.continuity("a", "nowhere")]),
         ("linkage 'continuity_a_nowhere'", "a phase name among ['a', 'b']", "got nowhere"),
         id="linkage-unknown-phase",
@@ -317,6 +333,71 @@ MISTAKES: list = [
         ),
         ("linkage 'gap'", "NaN constant"),
         id="linkage-math-cos",
+    ),
+    pytest.param(
+        lambda: ff.Problem(
+            _phases_with_parameters(), [ff.Linkage.same_parameter("a", "b", "k", "kk")]
+        ),
+        (
+            "linkage 'same_parameter_a_k_b_kk': parameter 'kk' of phase 'b'",
+            "a parameter of that phase, one of ['m', 'k']",
+            "got kk",
+            "check the spelling",
+        ),
+        id="same-parameter-unknown-name-after",
+    ),
+    pytest.param(
+        lambda: ff.Problem(_two_phases(), [ff.Linkage.same_parameter("a", "b", "k")]),
+        (
+            "linkage 'same_parameter_a_k_b_k': parameter 'k' of phase 'a'",
+            "which declares none",
+            "got k",
+            "parameters=[...]",
+        ),
+        id="same-parameter-phase-without-parameters",
+    ),
+    pytest.param(
+        lambda: ff.Linkage("tie", "a", "b", lambda tf, xf, t0, x0: xf[0] - x0[0], parameters=True),
+        (
+            "linkage 'tie': function",
+            "a function of 6 arguments (tf_a, xf_a, t0_b, x0_b, p_a, p_b)",
+            "got a function with signature (tf, xf, t0, x0)",
+            "parameters=True and six arguments",
+        ),
+        id="linkage-parameters-four-arguments",
+    ),
+    pytest.param(
+        lambda: ff.Linkage("tie", "a", "b", lambda tf, xf, t0, x0, pa, pb: pb - pa),
+        (
+            "linkage 'tie': function",
+            "a function of 4 arguments (tf_a, xf_a, t0_b, x0_b)",
+            "got a function with signature (tf, xf, t0, x0, pa, pb)",
+        ),
+        id="linkage-six-arguments-without-parameters",
+    ),
+    pytest.param(
+        lambda: ff.Linkage(
+            "tie", "a", "b", lambda tf, xf, t0, x0: x0 - xf, parameter_names=(["k"], ["k"])
+        ),
+        ("linkage 'tie': parameter_names", "expected parameters=True", "got parameters=False"),
+        id="linkage-parameter-names-without-parameters",
+    ),
+    pytest.param(
+        lambda: ff.Linkage(
+            "tie",
+            "a",
+            "b",
+            lambda tf, xf, t0, x0, pa, pb: pb - pa,
+            parameters=True,
+            parameter_names=("k", "k"),
+        ),
+        ("linkage 'tie': parameter_names", "a pair (names in before, names in after)"),
+        id="linkage-parameter-names-not-lists",
+    ),
+    pytest.param(
+        lambda: ff.Linkage("tie", "a", "b", lambda tf, xf, t0, x0: x0 - xf, parameters=1),
+        ("linkage 'tie': parameters", "True or False", "got 1"),
+        id="linkage-parameters-not-bool",
     ),
     pytest.param(
         lambda: ff.Problem([]),

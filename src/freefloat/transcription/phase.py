@@ -54,6 +54,8 @@ class BuiltPhase:
         The phase's cost, and its Mayer term alone.
     ends : tuple of casadi.MX
         ``(t0, x0, tf, xf)``, physical: what linkages connect.
+    parameters : casadi.MX
+        The phase's static parameters, physical (empty when it has none): linkages may read them.
     scaling : PhaseScaling
     column_weights : ndarray, shape (n_nodes,)
         Quadrature weight of each node on normalised time.
@@ -69,6 +71,7 @@ class BuiltPhase:
     objective: ca.MX
     mayer: ca.MX
     ends: tuple[ca.MX, ca.MX, ca.MX, ca.MX]
+    parameters: ca.MX
     scaling: PhaseScaling
     column_weights: np.ndarray
     n_path: int
@@ -154,6 +157,7 @@ def build_phase(
         objective=objective,
         mayer=mayer,
         ends=(var.t0, x0, var.tf, xf),
+        parameters=p,
         scaling=scaling,
         column_weights=column_weights.ravel(),
         n_path=n_path,

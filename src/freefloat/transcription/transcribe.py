@@ -118,11 +118,12 @@ def transcribe(
 
 
 def _linkage_blocks(problem: Problem, built: list[BuiltPhase]) -> list[ConstraintBlock]:
-    """One block per linkage, on the physical ends of the phases it connects."""
+    """One block per linkage, on the physical ends and parameters of the phases it connects."""
     blocks = []
     for link in problem.linkage_functions:
         _, _, tf_a, xf_a = built[link.before].ends
         t0_b, x0_b, _, _ = built[link.after].ends
+        p_a, p_b = built[link.before].parameters, built[link.after].parameters
         name = link.linkage.name
         blocks.append(
             ConstraintBlock(
@@ -131,7 +132,7 @@ def _linkage_blocks(problem: Problem, built: list[BuiltPhase]) -> list[Constrain
                 upper=link.bounds[1],
                 row_map=RowMap((f"linkage '{name}'",), "row"),
                 transfer=KEEP,
-                nonlinear=link.function(tf_a, xf_a, t0_b, x0_b),
+                nonlinear=link.function(tf_a, xf_a, t0_b, x0_b, p_a, p_b),
             )
         )
     return blocks
