@@ -102,6 +102,12 @@ class MeshIteration:
         refinement.
     transcribe_time : float
         The part of ``build_time`` spent transcribing (the rest creates the IPOPT solver).
+    compile_time : float
+        The part of ``build_time`` spent waiting for derivative code to compile to C
+        (``Derivatives(jit=True)`` on an empty cache; ``jit="auto"`` never waits).
+    derivative_code : str
+        What evaluated the node derivatives: ``"vm"`` (CasADi's virtual machine),
+        ``"compiled"``, or empty (CasADi differentiated the graph).
     warm_start : str
         How the NLP was started: ``"guess"`` (the problem's guess), ``"primal"`` or
         ``"primal-dual"`` (from the previous solution); ``"+retry"`` when the first attempt
@@ -128,6 +134,8 @@ class MeshIteration:
     solve_time: float
     estimate_time: float
     transcribe_time: float = 0.0
+    compile_time: float = 0.0
+    derivative_code: str = ""
     warm_start: str = ""
     actions: dict = field(default_factory=dict)
     note: str = ""
@@ -161,6 +169,8 @@ class MeshIteration:
             "solve_time": self.solve_time,
             "estimate_time": self.estimate_time,
             "transcribe_time": self.transcribe_time,
+            "compile_time": self.compile_time,
+            "derivative_code": self.derivative_code,
             "warm_start": self.warm_start,
             "actions": dict(self.actions),
             "note": self.note,
@@ -518,7 +528,14 @@ def _solve_nlp(settings: _Settings, state: SolveState) -> _Attempt:
     duals = None
     if previous is not None and settings.mode == "primal-dual":
         duals = dual_values(previous, transcription)
-    solver = NLPSolver(transcription.nlp, _ipopt_within(settings), **settings.solver_options)
+    progress = (
+        _NLPProgress(len(state.history), transcription, settings.derivatives)
+        if settings.verbose
+        else None
+    )
+    solver = NLPSolver(
+        transcription.nlp, _ipopt_within(settings), progress=progress, **settings.solver_options
+    )
     solver.build(warm=duals is not None)
     build_time = time.perf_counter() - t_build
     started = "guess" if values is None else ("primal-dual" if duals else "primal")
@@ -579,6 +596,8 @@ def _row(
         solve_time=attempt.solve_time,
         estimate_time=estimate_time,
         transcribe_time=attempt.transcribe_time,
+        compile_time=nlp.compile_time,
+        derivative_code=nlp.derivative_code,
         warm_start=attempt.started,
         actions=dict(step.actions) if step is not None else {},
         note=step.reason if step is not None and step.done else "",
@@ -802,6 +821,47 @@ def guess_point(problem: Problem, transcription) -> np.ndarray:
     return np.clip(transcription.layout.pack(values), nlp.lbz, nlp.ubz)
 
 
+PROGRESS_EVERY = 10.0
+"""Seconds between two progress lines inside one long NLP (``verbose=True``)."""
+
+
+class _NLPProgress:
+    """Prints a line every :data:`PROGRESS_EVERY` seconds while IPOPT iterates on one mesh:
+    its iteration count, the time spent, and whether derivative code is compiling meanwhile."""
+
+    def __init__(self, mesh_iteration: int, transcription, derivatives: Derivatives) -> None:
+        self.mesh_iteration = mesh_iteration
+        self.transcription = transcription
+        self.derivatives = derivatives
+        self.start = self.last = time.perf_counter()
+
+    def __call__(self, iteration: int, objective: float) -> None:
+        now = time.perf_counter()
+        if now - self.last < PROGRESS_EVERY:
+            return
+        self.last = now
+        line = (
+            f"mesh {self.mesh_iteration:3d}  ipopt iteration {iteration:4d}  "
+            f"{now - self.start:6.0f} s  objective {objective:.6g}"
+        )
+        compiling = self._compiling()
+        if compiling is not None:
+            line += f"  (compiling derivative code to C for the next mesh: {compiling:.0f} s)"
+        print(line, flush=True)
+
+    def _compiling(self) -> float | None:
+        from freefloat.transcription.derivatives import compiling
+
+        nlp = self.transcription.nlp
+        if nlp.derivative_code != "vm":
+            return None
+        for phase in self.transcription.problem.phases:
+            job = compiling(phase, self.derivatives)
+            if job is not None:
+                return job.elapsed()
+        return None
+
+
 def _progress_line(row: MeshIteration) -> str:
     err = "      -   " if math.isnan(row.max_error) else f"{row.max_error:10.3e}"
     intervals = sum(len(d) for d in row.degrees)
@@ -809,4 +869,6 @@ def _progress_line(row: MeshIteration) -> str:
         f"mesh {row.iteration:3d}  intervals {intervals:4d}  points {row.n_points:6d}  "
         f"max error {err}  ipopt {row.ipopt_iterations:4d} it  "
         f"{row.build_time + row.solve_time + row.estimate_time:7.3f} s  {row.nlp_status.value}"
+        + (f"  [{row.derivative_code}]" if row.derivative_code else "")
+        + (f"  compile {row.compile_time:.1f} s" if row.compile_time else "")
     )

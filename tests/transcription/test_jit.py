@@ -96,13 +96,22 @@ def test_failed_compile_raises_for_true_and_falls_back_for_auto(tmp_path, monkey
         )
     assert not list(tmp_path.glob("*.so")) and not list(tmp_path.glob("*.tmp"))
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
+    problem, options = problems.get("garg").build(), ff.Derivatives(jit="auto", cache_dir=tmp_path)
+    first = transcribe(problem, ff.Mesh.uniform(2, 3), derivatives=options)
+    assert first.nlp.derivative_code == "vm"  # never waits for the compiler
+    _wait_for_background(problem, options)
     with pytest.warns(RuntimeWarning, match="virtual machine"):
-        fallback = transcribe(
-            problems.get("garg").build(),
-            ff.Mesh.uniform(2, 3),
-            derivatives=ff.Derivatives(jit="auto", cache_dir=tmp_path),
-        )
-    assert fallback.nlp.hess_lag is not None
+        fallback = transcribe(problem, ff.Mesh.uniform(2, 3), derivatives=options)
+    assert fallback.nlp.hess_lag is not None and fallback.nlp.derivative_code == "vm"
+
+
+def _wait_for_background(problem, options, limit=120.0):
+    import time
+
+    start = time.perf_counter()
+    while node_derivatives.compiling(problem.phases[0], options) is not None:
+        assert time.perf_counter() - start < limit, "the background compile did not end"
+        time.sleep(0.05)
 
 
 def test_unwritable_cache_directory_is_named(tmp_path, monkeypatch):
@@ -126,28 +135,40 @@ def test_cache_directory_resolution(tmp_path, monkeypatch):
     assert jit.cache_directory() == tmp_path / "xdg" / "freefloat" / "jit"
 
 
-def test_concurrent_compiles_of_one_function_run_the_compiler_once(tmp_path, monkeypatch):
-    """Sweep workers that need the same library wait for the first compile (a file lock)."""
-    import threading
-    import time
+def _fake_compiler(tmp_path, seconds: float):
+    """A "compiler" that logs its start and end, sleeps, and writes an empty file as output."""
+    script = tmp_path / "fake-cc"
+    log = tmp_path / "calls.log"
+    script.write_text(
+        "#!/bin/sh\n"
+        f'echo "start $$" >> {log}\n'
+        f"sleep {seconds}\n"
+        'while [ "$1" != "-o" ]; do shift; done\n'
+        ': > "$2"\n'
+        f'echo "end $$" >> {log}\n'
+    )
+    script.chmod(0o755)
+    return str(script), log
 
-    calls = []
 
-    def slow_compile(jobs, compiler, flags, folder):
-        calls.append(len(jobs))
-        time.sleep(0.3)
-        for _, target in jobs:
-            target.write_bytes(b"")
-
-    monkeypatch.setattr(jit, "_compile", slow_compile)
-    monkeypatch.setattr(jit, "find_compiler", lambda: "cc")
-    monkeypatch.setattr(jit.ca, "external", lambda name, path: path)
+def _function(name: str) -> ca.Function:
     x = ca.SX.sym("x")
-    function = ca.Function("node_hess", [x], [x**2])
+    return ca.Function(name, [x], [x**2])
+
+
+def test_concurrent_compiles_of_one_function_run_the_compiler_once(tmp_path, monkeypatch):
+    """Sweep workers that need the same library wait for the first compile (its lock)."""
+    import threading
+
+    compiler, log = _fake_compiler(tmp_path, 0.5)
+    monkeypatch.setenv("CC", compiler)
+    monkeypatch.setattr(jit.ca, "external", lambda name, path: path)
+    function = _function("node_hess")
+    cache = tmp_path / "cache"
     results: list = []
     threads = [
         threading.Thread(
-            target=lambda: results.append(jit.compile_functions([function], directory=tmp_path))
+            target=lambda: results.append(jit.compile_functions([function], directory=cache))
         )
         for _ in range(3)
     ]
@@ -155,5 +176,89 @@ def test_concurrent_compiles_of_one_function_run_the_compiler_once(tmp_path, mon
         thread.start()
     for thread in threads:
         thread.join()
-    assert calls == [1]
+    assert log.read_text().count("start") == 1
     assert len(results) == 3 and len({str(r[0]) for r in results}) == 1
+
+
+def test_each_library_has_its_own_lock(tmp_path, monkeypatch):
+    """Two solves needing different Functions compile them at the same time, not in turn."""
+    compiler, log = _fake_compiler(tmp_path, 0.5)
+    monkeypatch.setenv("CC", compiler)
+    monkeypatch.setattr(jit.ca, "external", lambda name, path: path)
+    cache = tmp_path / "cache"
+    first = jit.start_compile([_function("node_jac")], directory=cache)
+    second = jit.start_compile([_function("node_hess")], directory=cache)
+    assert not first.done() and not second.done()  # both compilers run now
+    first.wait()
+    second.wait()
+    events = log.read_text().split()[::2]
+    assert events == ["start", "start", "end", "end"]
+
+
+def test_a_background_compile_returns_at_once_and_outlives_its_process(tmp_path):
+    """start_compile does not wait; the library lands in the cache after the process exits."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    compiler, _ = _fake_compiler(tmp_path, 1.0)
+    cache = tmp_path / "cache"
+    start = f"jit.start_compile([ca.Function('node_hess', [x], [x**2])], directory={str(cache)!r})"
+    code = (
+        "import time, casadi as ca\n"
+        "from freefloat.transcription import jit\n"
+        "x = ca.SX.sym('x')\n"
+        "t = time.perf_counter()\n"
+        f"job = {start}\n"
+        "print(time.perf_counter() - t, job.done())\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "CC": compiler},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    seconds, done = out.stdout.split()
+    assert float(seconds) < 0.8 and done == "False"
+    assert not list(cache.glob("*.so"))  # the process has exited; the compiler still runs
+    deadline = time.perf_counter() + 30
+    while not list(cache.glob("*.so")) and time.perf_counter() < deadline:
+        time.sleep(0.05)
+    assert len(list(cache.glob("*.so"))) == 1
+    assert not list(cache.glob("*.tmp")) and not list(cache.glob(".build-*"))
+
+
+@needs_compiler
+def test_auto_solves_in_the_virtual_machine_until_the_compile_is_ready(tmp_path, monkeypatch):
+    """jit="auto" starts in the VM, switches to compiled code at the first mesh after the
+    compile, and the mesh history says which code each mesh used; the answer is the same."""
+    monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
+    problem = problems.get("garg").build()
+    options = ff.Derivatives(jit="auto", cache_dir=tmp_path)
+    first = transcribe(problem, ff.Mesh.uniform(2, 3), derivatives=options)
+    assert first.nlp.derivative_code == "vm" and first.nlp.compile_time == 0.0
+    _wait_for_background(problem, options)
+    second = transcribe(problem, ff.Mesh.uniform(2, 3), derivatives=options)
+    assert second.nlp.derivative_code == "compiled"
+    for ours, theirs in zip(_values(second.nlp), _values(first.nlp), strict=True):
+        np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13)
+    result = ff.solve(problem, ff.Mesh.uniform(2, 3), derivatives=options)
+    assert {row.derivative_code for row in result.history} == {"compiled"}
+    assert all(row.as_dict()["derivative_code"] == "compiled" for row in result.history)
+
+
+@needs_compiler
+def test_jit_true_reports_its_compile_time_on_the_first_mesh(tmp_path):
+    options = ff.Derivatives(jit=True, cache_dir=tmp_path)
+    result = ff.solve(
+        problems.get("garg").build(),
+        ff.Mesh.uniform(2, 3),
+        refiner="ph-adaptive",
+        derivatives=options,
+    )
+    first, *rest = result.history
+    assert 0 < first.compile_time <= first.build_time
+    assert all(row.compile_time == 0.0 for row in rest)
+    assert {row.derivative_code for row in result.history} == {"compiled"}

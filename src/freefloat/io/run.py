@@ -154,11 +154,18 @@ def _announce_builds(
     if compiles(phase, setup.derivatives):
         built = node_functions(phase)
         size = sum(f.n_instructions() for f in (built.jacobian, built.gradient, built.hessian))
-        say(
-            f"compiling the node derivatives to C ({size:,} instructions, once per robot and "
-            "cost, then cached): minutes and GBs of memory for a large robot; "
-            "[method] jit = false skips it"
-        )
+        if setup.derivatives.jit is True:
+            say(
+                f"compiling the node derivatives to C ({size:,} instructions, once per robot "
+                "and cost, then cached) before solving: minutes and GBs of memory for a large "
+                'robot; [method] jit = "auto" solves meanwhile, jit = false skips it'
+            )
+        else:
+            say(
+                f"compiling the node derivatives to C in the background ({size:,} "
+                "instructions, once per robot and cost, then cached); solving meanwhile in "
+                "CasADi's virtual machine"
+            )
 
 
 INTERRUPTS: dict[int, str] = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}

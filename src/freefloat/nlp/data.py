@@ -37,6 +37,11 @@ class NLP:
         grad_f_x)``, ``(x, p) -> (g, jac_g_x)`` and ``(x, p, lam_f, lam_g) ->
         triu_hess_gamma_x_x``); all or none. The solver uses them instead of differentiating
         ``f`` and ``g`` itself.
+    derivative_code : str
+        What evaluates the supplied derivatives (e.g. ``"vm"``, CasADi's virtual machine, or
+        ``"compiled"``); empty when CasADi differentiates ``f`` and ``g`` itself.
+    compile_time : float
+        Seconds spent waiting for derivative code to compile while building this NLP.
     """
 
     z: ca.MX | ca.SX
@@ -52,6 +57,8 @@ class NLP:
     grad_f: ca.Function | None = None
     jac_g: ca.Function | None = None
     hess_lag: ca.Function | None = None
+    derivative_code: str = ""
+    compile_time: float = 0.0
 
     @property
     def n_variables(self) -> int:

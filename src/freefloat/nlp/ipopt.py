@@ -9,7 +9,7 @@ import difflib
 import math
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -329,6 +329,9 @@ class NLPSolver:
     nlp : NLP
     options : mapping, optional
         IPOPT options, merged over :data:`IPOPT_DEFAULTS`.
+    progress : callable, optional
+        Called after every IPOPT iteration with ``(iteration, objective)`` (IPOPT's scaled
+        objective); it must be quick and must not raise.
     expand : bool
         Expand the MX graph to SX before creating the solver. Default False: the NLP is built
         from Functions mapped over the nodes, whose derivatives CasADi maps too, so the MX graph
@@ -339,12 +342,22 @@ class NLPSolver:
     """
 
     def __init__(
-        self, nlp: NLP, options: Mapping[str, Any] | None = None, *, expand: bool = False
+        self,
+        nlp: NLP,
+        options: Mapping[str, Any] | None = None,
+        *,
+        expand: bool = False,
+        progress: Callable[[int, float], None] | None = None,
     ) -> None:
         self.nlp = nlp
         self.options = ipopt_options(options)
         self._expand = expand
         self._solvers: dict[bool, ca.Function] = {}
+        self._iterations = (
+            None
+            if progress is None
+            else _IterationCallback(nlp.n_variables, nlp.n_constraints, progress)
+        )
 
     def _solver(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
@@ -359,6 +372,8 @@ class NLPSolver:
                 "expand": self._expand,
                 "error_on_fail": False,
             }
+            if self._iterations is not None:
+                opts["iteration_callback"] = self._iterations
             nlp: dict[str, Any] = {"x": self.nlp.z, "f": self.nlp.f, "g": self.nlp.g}
             supplied = {
                 "grad_f": self.nlp.grad_f,
@@ -412,6 +427,8 @@ class NLPSolver:
             args["lam_x0"] = lam_z0
             args["lam_g0"] = lam_g0
         start = time.perf_counter()
+        if self._iterations is not None:
+            self._iterations.count = -1  # IPOPT calls back at iteration 0 too
         try:
             out = solver(**args)
         except RuntimeError as error:  # evaluation errors (NaN in user functions, ...)
@@ -445,6 +462,42 @@ class NLPSolver:
             solve_time=elapsed,
             stats=stats,
         )
+
+
+class _IterationCallback(ca.Callback):
+    """IPOPT's per-iteration callback (CasADi ``iteration_callback``): counts and reports."""
+
+    def __init__(self, n_x: int, n_g: int, report: Callable[[int, float], None]) -> None:
+        ca.Callback.__init__(self)
+        self.n_x, self.n_g, self.report, self.count = n_x, n_g, report, -1
+        self.construct("freefloat_iterations", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.n_x)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.n_g)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.count += 1
+        self.report(self.count, float(arg[ca.nlpsol_out().index("f")]))
+        return [0]
 
 
 def _split_derivatives(nlp: NLP) -> dict[str, ca.Function]:

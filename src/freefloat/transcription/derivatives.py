@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 import warnings
 import weakref
 from dataclasses import dataclass
@@ -41,6 +42,10 @@ from freefloat.ocp import Phase
 from freefloat.transcription import jit as _jit
 from freefloat.transcription.blocks import ConstraintBlock
 from freefloat.transcription.layout import PhaseLayout
+
+VIRTUAL_MACHINE = "vm"
+COMPILED_CODE = "compiled"
+"""What evaluates the node Functions of a mesh (its history's ``derivative_code``)."""
 
 DERIVATIVE_METHODS = ("nodes", "graph")
 """Values of :attr:`Derivatives.method`."""
@@ -65,9 +70,12 @@ class Derivatives:
         CasADi differentiates the whole NLP graph on each mesh (slower; kept as the oracle).
     jit : bool or "auto"
         Compile the node Functions to C with the system compiler (``method="nodes"`` only);
-        libraries are cached on disk (:mod:`freefloat.transcription.jit`). ``"auto"``: when
-        the Functions are large (:data:`JIT_AUTO_INSTRUCTIONS`) or already compiled, falling
-        back to CasADi's virtual machine with a warning if compiling fails.
+        libraries are cached on disk (:mod:`freefloat.transcription.jit`). ``True`` waits for
+        the compile. ``"auto"``: when the Functions are large (:data:`JIT_AUTO_INSTRUCTIONS`)
+        or already compiled, and never waiting: the solve starts in CasADi's virtual machine
+        while the compiler runs in the background, and switches to the compiled code at the
+        first mesh after it is ready (the library is cached for the next solve even if this one
+        ends first); a failed compile leaves the virtual machine, with a warning.
     threads : int
         Threads evaluating the nodes (1: serial). Measured on 2 cores: 1.8x on the 7-joint
         Hessian. Leave 1 in a sweep whose workers already use every core.
@@ -159,6 +167,10 @@ class NodeFunctions:
         ``(v, s, c, m[n_outputs]) -> nonzeros of triu(d2(m' r)/dv2)``, column-major.
     hessian_rows, hessian_cols : ndarray of int
         Local-variable indices of each Hessian nonzero (``row <= col``).
+    code : str
+        What evaluates them: :data:`VIRTUAL_MACHINE` or :data:`COMPILED_CODE`.
+    compile_time : float
+        Seconds a solve waited for their compile (``jit=True`` on an empty cache), else 0.
     """
 
     n_local: int
@@ -171,6 +183,8 @@ class NodeFunctions:
     hessian: ca.Function
     hessian_rows: np.ndarray
     hessian_cols: np.ndarray
+    code: str = VIRTUAL_MACHINE
+    compile_time: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -215,10 +229,21 @@ def node_functions(phase: Phase) -> NodeFunctions:
 _COMPILED: weakref.WeakKeyDictionary[Phase, dict[tuple, NodeFunctions]] = (
     weakref.WeakKeyDictionary()
 )
+_PENDING: weakref.WeakKeyDictionary[Phase, dict[tuple, _jit.PendingCompile | None]] = (
+    weakref.WeakKeyDictionary()
+)
+"""Background compiles started by ``jit="auto"`` (None: it failed; the VM it is)."""
 
 
 def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
-    """The node Functions a solve evaluates: compiled copies when ``options.jit`` says so."""
+    """The node Functions a solve evaluates: compiled copies when ``options.jit`` says so.
+
+    ``jit=True`` waits for the compile (the time is the mesh's ``compile_time``).
+    ``jit="auto"`` never waits: a phase whose libraries are not cached yet is evaluated in
+    CasADi's virtual machine while the compiler runs in the background, and the first mesh
+    transcribed after the compile has finished uses the compiled code (measured on the 6-joint
+    vendor arm: a blocking compile made the first solve 80x slower than the virtual machine).
+    """
     functions = node_functions(phase)
     if options.jit is False:
         return functions
@@ -226,28 +251,69 @@ def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
     compiled = _COMPILED.setdefault(phase, {})
     if key in compiled:
         return compiled[key]
-    pair = [functions.jacobian, functions.gradient, functions.hessian]
+    triple = [functions.jacobian, functions.gradient, functions.hessian]
     if options.jit == "auto":
-        size = sum(f.n_instructions() for f in pair)
-        if size < JIT_AUTO_INSTRUCTIONS and not _jit.is_cached(
-            pair, options.flags, options.cache_dir
-        ):
-            return functions
-    try:
-        jacobian, gradient, hessian = _jit.compile_functions(
-            pair, flags=options.flags, directory=options.cache_dir
-        )
-    except SolverError as error:
-        if options.jit is True:
-            raise
-        warnings.warn(
-            f"jit='auto': using CasADi's virtual machine; {error}", RuntimeWarning, stacklevel=2
-        )
-        return functions
+        return _in_the_background(phase, functions, triple, key, options)
+    begin = time.perf_counter()
+    jacobian, gradient, hessian = _jit.compile_functions(
+        triple, flags=options.flags, directory=options.cache_dir
+    )
     compiled[key] = dataclasses.replace(
-        functions, jacobian=jacobian, gradient=gradient, hessian=hessian
+        functions, jacobian=jacobian, gradient=gradient, hessian=hessian, code=COMPILED_CODE
+    )
+    # The wait belongs to this mesh only; later meshes find the cached copy.
+    return dataclasses.replace(compiled[key], compile_time=time.perf_counter() - begin)
+
+
+def _in_the_background(
+    phase: Phase,
+    functions: NodeFunctions,
+    triple: list[ca.Function],
+    key: tuple,
+    options: Derivatives,
+) -> NodeFunctions:
+    """``jit="auto"``: the compiled Functions when ready, else the VM (starting the compile)."""
+    pending = _PENDING.setdefault(phase, {})
+    cached = _jit.is_cached(triple, options.flags, options.cache_dir)
+    if key not in pending:
+        size = sum(f.n_instructions() for f in triple)
+        if size < JIT_AUTO_INSTRUCTIONS and not cached:
+            return functions
+        try:
+            pending[key] = _jit.start_compile(
+                triple, flags=options.flags, directory=options.cache_dir
+            )
+        except SolverError as error:
+            return _fall_back(pending, key, functions, error)
+    job = pending[key]
+    if job is None or not (cached or job.done()):
+        return functions
+    try:
+        jacobian, gradient, hessian = job.load()
+    except SolverError as error:
+        return _fall_back(pending, key, functions, error)
+    compiled = _COMPILED.setdefault(phase, {})
+    compiled[key] = dataclasses.replace(
+        functions, jacobian=jacobian, gradient=gradient, hessian=hessian, code=COMPILED_CODE
     )
     return compiled[key]
+
+
+def _fall_back(
+    pending: dict, key: tuple, functions: NodeFunctions, error: SolverError
+) -> NodeFunctions:
+    pending[key] = None
+    warnings.warn(
+        f"jit='auto': using CasADi's virtual machine; {error}", RuntimeWarning, stacklevel=4
+    )
+    return functions
+
+
+def compiling(phase: Phase, options: Derivatives) -> _jit.PendingCompile | None:
+    """The background compile ``jit="auto"`` runs for ``phase``, while it runs (else None)."""
+    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    job = _PENDING.get(phase, {}).get(key)
+    return job if job is not None and not job.done() else None
 
 
 def compiles(phase: Phase, options: Derivatives) -> bool:
@@ -262,13 +328,13 @@ def compiles(phase: Phase, options: Derivatives) -> bool:
     if options.method != "nodes" or options.jit is False:
         return False
     key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
-    if key in _COMPILED.get(phase, {}):
+    if key in _COMPILED.get(phase, {}) or key in _PENDING.get(phase, {}):
         return False
     functions = node_functions(phase)
-    pair = [functions.jacobian, functions.gradient, functions.hessian]
-    if _jit.is_cached(pair, options.flags, options.cache_dir):
+    triple = [functions.jacobian, functions.gradient, functions.hessian]
+    if _jit.is_cached(triple, options.flags, options.cache_dir):
         return False
-    return options.jit is True or sum(f.n_instructions() for f in pair) >= JIT_AUTO_INSTRUCTIONS
+    return options.jit is True or sum(f.n_instructions() for f in triple) >= JIT_AUTO_INSTRUCTIONS
 
 
 def _build_node_functions(phase: Phase) -> NodeFunctions:

@@ -15,10 +15,13 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
+import time
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
@@ -63,40 +66,18 @@ def compile_functions(
     flags: Sequence[str] = DEFAULT_FLAGS,
     directory: str | os.PathLike[str] | None = None,
 ) -> list[ca.Function]:
-    """Compiled copies of ``functions``: loaded from the cache, else generated and compiled.
+    """Compiled copies of ``functions``: loaded from the cache, else compiled, waiting for it.
 
-    The compilers run in parallel, one process per missing library; each library is written
-    under a temporary name and renamed into place, so concurrent solves (sweep workers) never
-    load a half-written file; and a lock on the cache makes a second process wait for the
-    first one's compile instead of compiling the same Function again (gcc needs 3-4 GB for the
-    14-joint Hessian).
+    The compilers run in parallel, one process per missing library (:func:`start_compile`);
+    a library that another process is compiling already is waited for, not compiled twice
+    (gcc needs 3-4 GB for the 14-joint Hessian).
 
     Raises
     ------
     SolverError
         When no C compiler is found or compiling fails (with the compiler's last message).
     """
-    folder = cache_directory(directory)
-    paths = [library_path(f, flags, folder) for f in functions]
-    missing = [(f, p) for f, p in zip(functions, paths, strict=True) if not p.exists()]
-    if missing:
-        compiler = find_compiler()
-        if compiler is None:
-            raise SolverError(
-                describe(
-                    "derivatives: jit",
-                    "a C compiler on the PATH ($CC, cc, gcc or clang)",
-                    "none found",
-                    "install gcc, or use jit=False (CasADi's virtual machine).",
-                )
-            )
-        _make_directory(folder)
-        with _locked(folder / ".lock"):
-            # Another process may have compiled them while this one waited for the lock.
-            missing = [(f, p) for f, p in missing if not p.exists()]
-            if missing:
-                _compile(missing, compiler, list(flags), folder)
-    return [ca.external(f.name(), str(p)) for f, p in zip(functions, paths, strict=True)]
+    return start_compile(functions, flags=flags, directory=directory).wait()
 
 
 def is_cached(
@@ -107,33 +88,6 @@ def is_cached(
     """True when every Function already has a compiled library in the cache."""
     folder = cache_directory(directory)
     return all(library_path(f, flags, folder).exists() for f in functions)
-
-
-@contextlib.contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    """An exclusive advisory lock on ``path`` (POSIX ``flock``; no lock where unavailable)."""
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: concurrent compiles are wasteful but still correct
-        yield
-        return
-    try:
-        handle = open(path, "a")  # noqa: SIM115 (closed below, after the unlock)
-    except OSError as error:
-        raise SolverError(
-            describe(
-                "derivatives: jit cache directory",
-                "a writable directory",
-                f"{path.parent} ({error.strerror})",
-                "set FREEFLOAT_CACHE_DIR or Derivatives(cache_dir=...) to a writable folder.",
-            )
-        ) from None
-    with handle:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
 
 
 def _make_directory(folder: Path) -> None:
@@ -150,29 +104,59 @@ def _make_directory(folder: Path) -> None:
         ) from None
 
 
-def _compile(
-    jobs: Sequence[tuple[ca.Function, Path]], compiler: str, flags: list[str], folder: Path
-) -> None:
-    with tempfile.TemporaryDirectory(prefix="freefloat-jit-") as work:
-        running = []
-        for function, target in jobs:
-            name = function.name()
-            generator = ca.CodeGenerator(f"{name}.c")
-            generator.add(function)
-            generator.generate(work + os.sep)
-            partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-            command = [compiler, *flags, "-shared", "-fPIC", f"{work}/{name}.c", "-o", str(partial)]
-            process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
-            running.append((process, partial, target, command))
-        failures = []
-        for process, partial, target, command in running:
-            _, stderr = process.communicate()
-            if process.returncode == 0:
-                os.replace(partial, target)
+@dataclass
+class _Job:
+    """One library being compiled: by a shell of ours, or by another process."""
+
+    function: ca.Function
+    target: Path
+    log: Path
+    process: subprocess.Popen | None = None
+    """Our compile; None when another process holds the library's lock."""
+
+
+@dataclass
+class PendingCompile:
+    """Compiles of a set of Functions running in the background (see :func:`start_compile`).
+
+    The compile of each library is a shell of its own, in a session of its own: it holds the
+    library's lock, writes under a temporary name and renames into place, so it finishes and
+    fills the cache even when the process that started it ends first (or is interrupted);
+    the next solve then finds the library.
+    """
+
+    functions: tuple[ca.Function, ...]
+    paths: tuple[Path, ...]
+    jobs: tuple[_Job, ...]
+    started: float = field(default_factory=time.perf_counter)
+
+    def done(self) -> bool:
+        """True when no compile of these libraries is running any more (ours or another's)."""
+        return all(_finished(job) for job in self.jobs)
+
+    def elapsed(self) -> float:
+        """Seconds since the compiles started."""
+        return time.perf_counter() - self.started
+
+    def wait(self) -> list[ca.Function]:
+        """Block until every library is compiled, then :meth:`load` them."""
+        for job in self.jobs:
+            if job.process is not None:
+                job.process.wait()
             else:
-                partial.unlink(missing_ok=True)
-                last = (stderr.strip().splitlines() or ["no message"])[-1]
-                failures.append(f"{' '.join(command[:2])}...: {last[:200]}")
+                with _library_lock(job.target, blocking=True):
+                    pass  # the other process's compile is over when its lock is free
+        return self.load()
+
+    def load(self) -> list[ca.Function]:
+        """The compiled Functions (call when :meth:`done`).
+
+        Raises
+        ------
+        SolverError
+            When a library is missing: its compile failed (the compiler's last message).
+        """
+        failures = [_failure(job) for job in self.jobs if not job.target.exists()]
         if failures:
             raise SolverError(
                 describe(
@@ -182,3 +166,156 @@ def _compile(
                     "check the compiler (CC), or use jit=False.",
                 )
             )
+        pairs = zip(self.functions, self.paths, strict=True)
+        return [ca.external(f.name(), str(p)) for f, p in pairs]
+
+
+def start_compile(
+    functions: Sequence[ca.Function],
+    *,
+    flags: Sequence[str] = DEFAULT_FLAGS,
+    directory: str | os.PathLike[str] | None = None,
+) -> PendingCompile:
+    """Start compiling every library of ``functions`` the cache lacks; return at once.
+
+    Each library has its own lock (``.NAME.lock`` in the cache): a library another process is
+    compiling is not compiled again, and two solves needing different Functions compile them at
+    the same time. C code generation runs here (seconds); the compiler in the background.
+
+    Raises
+    ------
+    SolverError
+        When no C compiler is found or the cache directory is not writable.
+    """
+    folder = cache_directory(directory)
+    functions = tuple(functions)
+    paths = tuple(library_path(f, flags, folder) for f in functions)
+    missing = [(f, p) for f, p in zip(functions, paths, strict=True) if not p.exists()]
+    jobs: list[_Job] = []
+    if missing:
+        compiler = find_compiler()
+        if compiler is None:
+            raise SolverError(
+                describe(
+                    "derivatives: jit",
+                    "a C compiler on the PATH ($CC, cc, gcc or clang)",
+                    "none found",
+                    "install gcc, or use jit=False (CasADi's virtual machine).",
+                )
+            )
+        _make_directory(folder)
+        for function, target in missing:
+            jobs.append(_start_job(function, target, compiler, list(flags)))
+    return PendingCompile(functions, paths, tuple(jobs))
+
+
+def _start_job(function: ca.Function, target: Path, compiler: str, flags: list[str]) -> _Job:
+    log = target.with_name(f".{target.name}.log")
+    lock = _open_lock(target)
+    if not _try_lock(lock):
+        lock.close()
+        return _Job(function, target, log)  # another process compiles it
+    with lock:
+        if target.exists():  # compiled by another process while this one looked
+            return _Job(function, target, log)
+        work = Path(tempfile.mkdtemp(prefix=f".build-{target.stem}-", dir=target.parent))
+        name = function.name()
+        generator = ca.CodeGenerator(f"{name}.c")
+        generator.add(function)
+        generator.generate(str(work) + os.sep)
+        partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+        compile_command = [
+            compiler,
+            *flags,
+            "-shared",
+            "-fPIC",
+            str(work / f"{name}.c"),
+            "-o",
+            str(partial),
+        ]
+        script = (
+            f"{shlex.join(compile_command)} 2> {shlex.quote(str(log))} "
+            f"&& mv -f {shlex.quote(str(partial))} {shlex.quote(str(target))}; "
+            f"status=$?; rm -rf {shlex.quote(str(work))} {shlex.quote(str(partial))}; exit $status"
+        )
+        # The shell inherits the lock's descriptor: the lock is held until the compile ends,
+        # whatever happens to this process; its own session keeps a Ctrl-C meant for the
+        # solve from killing a compile that will serve the next one.
+        process = subprocess.Popen(
+            ["/bin/sh", "-c", script],
+            pass_fds=(lock.fileno(),),
+            start_new_session=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    _RUNNING.append(process)
+    return _Job(function, target, log, process)
+
+
+_RUNNING: list[subprocess.Popen] = []
+"""Every compile this process started: kept referenced so that one still running when its
+last user is gone is not reaped (and warned about) by the garbage collector."""
+
+
+def _finished(job: _Job) -> bool:
+    if job.process is not None:
+        return job.process.poll() is not None
+    if job.target.exists():
+        return True
+    lock = _open_lock(job.target)
+    with lock:
+        free = _try_lock(lock)  # the other compile is over (failed) when its lock is free
+    return free
+
+
+def _failure(job: _Job) -> str:
+    try:
+        lines = job.log.read_text(errors="replace").strip().splitlines()
+    except OSError:
+        lines = []
+    last = lines[-1] if lines else "no message"
+    return f"{job.function.name()}: {last[:200]}"
+
+
+def _open_lock(target: Path):
+    path = target.with_name(f".{target.name}.lock")
+    try:
+        return open(path, "a")
+    except OSError as error:
+        raise SolverError(
+            describe(
+                "derivatives: jit cache directory",
+                "a writable directory",
+                f"{path.parent} ({error.strerror})",
+                "set FREEFLOAT_CACHE_DIR or Derivatives(cache_dir=...) to a writable folder.",
+            )
+        ) from None
+
+
+def _try_lock(handle) -> bool:
+    """Take the exclusive lock of ``handle`` without waiting; True when taken."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: concurrent compiles are wasteful but still correct
+        return True
+    try:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+@contextlib.contextmanager
+def _library_lock(target: Path, *, blocking: bool) -> Iterator[None]:
+    """The lock of one library, held for the block (POSIX ``flock``)."""
+    with _open_lock(target) as handle:
+        try:
+            import fcntl
+        except ImportError:
+            yield
+            return
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX if blocking else fcntl.LOCK_EX | fcntl.LOCK_NB)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)

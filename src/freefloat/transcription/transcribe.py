@@ -171,17 +171,22 @@ def _nlp(
     )
     linear_jacobian = ca.evalf(ca.jacobian(g_linear, z_symbol))
     grad_f = jac_g = hess_lag = None
+    code, compile_time = "", 0.0
     if options.method == "nodes":
+        functions = [evaluated_functions(b.phase, options) for b in built]
+        codes = sorted({f.code for f in functions})
+        code = codes[0] if len(codes) == 1 else "+".join(codes)
+        compile_time = sum(f.compile_time for f in functions)
         nodes = [
             phase_nodes(
                 b.layout,
-                evaluated_functions(b.phase, options),
+                node_functions,
                 scaling_constants(b.phase, b.scaling),
                 sense * b.column_weights,
                 b.n_path,
                 layout.n_constraints,
             )
-            for b in built
+            for b, node_functions in zip(built, functions, strict=True)
         ]
         has_boundary = any(block.is_boundary for block in blocks)
         grad_f, jac_g, hess_lag = assemble(
@@ -208,6 +213,8 @@ def _nlp(
         grad_f=grad_f,
         jac_g=jac_g,
         hess_lag=hess_lag,
+        derivative_code=code,
+        compile_time=compile_time,
     )
 
 
