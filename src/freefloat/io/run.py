@@ -19,7 +19,7 @@ from freefloat.models import FreeFloatingRobot
 from freefloat.ocp import Problem
 from freefloat.planning import CostTerms, PointToPoint
 from freefloat.planning.size import estimate_cost
-from freefloat.transcription.derivatives import compiles, node_functions
+from freefloat.transcription.derivatives import compiles, compiling, node_functions
 from freefloat.verify import Simulation, simulate
 
 
@@ -106,6 +106,13 @@ def run_config(
             status=Status.INTERRUPTED,
             message=f"interrupted ({INTERRUPTS[interrupted[-1]]}): {result.message}",
         )
+    if progress is not None:
+        job = compiling(problem.phases[0], setup.derivatives)
+        if job is not None:
+            progress(
+                f"the compile to C goes on in the background ({job.elapsed():.0f} s so far) and "
+                "fills the cache: the next run of this robot and cost starts compiled"
+            )
     simulation = costs = None
     if result.solution is not None and result.status in (
         Status.SOLVED,

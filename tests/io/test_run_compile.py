@@ -1,0 +1,30 @@
+"""A config run with ``jit = "auto"`` never waits for the compiler, and says what it does."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import freefloat as ff
+from freefloat.io.config import load_config
+from freefloat.io.run import run_config
+from freefloat.transcription import derivatives as node_derivatives
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def test_a_slow_compile_runs_beside_the_solve_and_is_announced(tmp_path, monkeypatch):
+    compiler = tmp_path / "slow-cc"
+    compiler.write_text('#!/bin/sh\nsleep 30\nwhile [ "$1" != "-o" ]; do shift; done\n: > "$2"\n')
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
+    monkeypatch.setenv("FREEFLOAT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)  # the seed arm compiles
+    config = load_config(EXAMPLES / "seed_two_link.toml")
+    assert config.method.jit == "auto"
+    lines: list[str] = []
+    run = run_config(config, progress=lines.append)
+    assert run.result.status is ff.Status.SOLVED
+    assert run.wall_time < 25  # far less than the 30 s compile: the solve did not wait
+    assert {row.derivative_code for row in run.result.history} == {"vm"}
+    assert any("in the background" in line and "meanwhile" in line for line in lines)
+    assert "goes on in the background" in lines[-1]
