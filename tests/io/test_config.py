@@ -483,3 +483,36 @@ def test_derivative_keys_reach_the_solver(tmp_path):
     assert setup.derivatives == ff.Derivatives(method="graph", jit=False, threads=2)
     path.write_text(BASE)
     assert build_setup(load_config(path)).derivatives == ff.Derivatives(jit="auto")
+
+
+@pytest.mark.parametrize(
+    ("value", "fragments"),
+    [
+        ("'min_jerk'", ["unknown value 'min_jerk'", "['linear', 'min-jerk']", "'min-jerk'?"]),
+        ("'lin'", ["unknown value 'lin'", "Did you mean 'linear'?"]),
+        ("3", ["expected a string", "got 3"]),
+        ("true", ["expected a string", "got True"]),
+    ],
+)
+def test_task_guess_mistakes(tmp_path, value, fragments):
+    path = tmp_path / "cfg.toml"
+    path.write_text(_replace("tf = [0.1, 100]", f"tf = [0.1, 100]\nguess = {value}"))
+    with pytest.raises(ConfigError) as caught:
+        _build(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}:task.guess: "), message
+    for fragment in fragments:
+        assert fragment in message, (fragment, message)
+
+
+@pytest.mark.parametrize("kind", ["min-jerk", "linear"])
+def test_task_guess_reaches_the_task(tmp_path, kind):
+    path = tmp_path / "cfg.toml"
+    path.write_text(_replace("tf = [0.1, 100]", f"tf = [0.1, 100]\nguess = '{kind}'"))
+    config = load_config(path)
+    assert config.task["guess"] == kind
+    assert build_task(config, build_robot(config)).guess == kind
+    path.write_text(BASE)
+    default = load_config(path)
+    assert "guess" not in default.task
+    assert build_task(default, build_robot(default)).guess == "min-jerk"

@@ -72,7 +72,16 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
     """The planning task of ``[task]`` for ``robot``."""
     t = config.task
     kwargs: dict[str, Any] = {}
-    for key in ("qf", "qd0", "qdf", "base_attitude_final", "max_base_rotation", "t0", "max_joints"):
+    for key in (
+        "qf",
+        "qd0",
+        "qdf",
+        "base_attitude_final",
+        "max_base_rotation",
+        "t0",
+        "max_joints",
+        "guess",
+    ):
         if key in t:
             kwargs[key] = t[key]
     if "base_attitude0" in t:

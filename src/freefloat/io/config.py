@@ -8,7 +8,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
 
     [robot]            library = "seed_two_link" | urdf = "arm.urdf" | [robot.planar] table
     [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
-                       base_attitude0, base_attitude_final, max_base_rotation, max_joints
+                       base_attitude0, base_attitude_final, max_base_rotation, max_joints,
+                       guess ("min-jerk" | "linear", default "min-jerk")
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
@@ -35,6 +36,7 @@ from typing import Any
 from freefloat._core.checks import check_bool, check_int, check_keys, did_you_mean, shown
 from freefloat._core.errors import ConfigError, FreefloatError, describe, excerpt, shorten
 from freefloat.io.expressions import evaluate
+from freefloat.planning.point_to_point import GUESSES
 from freefloat.refinement.registry import METHODS as _NAMED_METHODS
 
 SCHEMES = ("radau", "gauss")
@@ -66,6 +68,7 @@ _TASK_KEYS = (
     "base_attitude_final",
     "max_base_rotation",
     "max_joints",
+    "guess",
 )
 _WEIGHT_KEYS = ("time", "effort", "base")
 _EE_KEYS = ("frame", "position", "orientation")
@@ -542,6 +545,8 @@ class _Reader:
         if "max_joints" in table:
             # Only the limit's type here: the robot (built later) is checked by the task.
             out["max_joints"] = self.integer(table["max_joints"], "task.max_joints", 1, 100_000)
+        if "guess" in table:
+            out["guess"] = self.string(table["guess"], "task.guess", GUESSES)
         weights = self.table(table, "weights", optional=True, prefix="task.")
         self.keys(weights, _WEIGHT_KEYS, "task.weights.")
         out["weights"] = {

@@ -21,7 +21,9 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.polynomial import polynomial
 
+from freefloat._core.checks import did_you_mean
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.models import FreeFloatingRobot
 from freefloat.ocp import (
@@ -36,6 +38,13 @@ from freefloat.ocp import (
 from freefloat.planning.size import MAX_JOINTS, check_size
 
 ArrayLike = Sequence[float] | np.ndarray | float
+
+GUESSES = ("min-jerk", "linear")
+"""The kinds of first-NLP guess :class:`PointToPoint` builds (its ``guess`` field)."""
+
+GUESS_SAMPLES = 41
+"""Times at which the ``"min-jerk"`` guess is sampled (the guess is interpolated linearly
+between them: 40 steps keep a quintic within ``4.5e-4 |qf - q0|`` of its chord)."""
 
 
 @dataclass(frozen=True)
@@ -185,6 +194,16 @@ class PointToPoint:
         Largest robot accepted (default :data:`freefloat.planning.size.MAX_JOINTS`): the cost
         grows as joints squared, a robot above it is refused with the estimate, and one expected
         to be slow is warned about (:func:`freefloat.planning.size.check_size`).
+    guess : {"min-jerk", "linear"}
+        The first NLP's starting point (later meshes start from the previous solution).
+        ``"min-jerk"`` (default): the joints follow the minimum-jerk quintic from ``(q0, qd0)``
+        to ``(qf, qdf)`` (the inverse-kinematics solution for an end-effector target) with zero
+        end accelerations, the torques are the inverse dynamics along it and the base attitude
+        is integrated from the zero-momentum condition, so the guess nearly satisfies the
+        dynamics. ``"linear"``: rest at ``q0``, the mean rate at mid-time, rest at the target,
+        the base attitude held constant and no torque guess (a neutral value inside the
+        bounds). Either is clipped into the bounds. Try ``"linear"`` if IPOPT struggles from
+        the default.
     """
 
     robot: FreeFloatingRobot
@@ -204,6 +223,7 @@ class PointToPoint:
     base_attitude0: ArrayLike | None = None
     name: str = "motion"
     max_joints: int = MAX_JOINTS
+    guess: str = "min-jerk"
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, FreeFloatingRobot):
@@ -220,6 +240,16 @@ class PointToPoint:
         if not isinstance(self.weights, Weights):
             raise ProblemDefinitionError(
                 describe("task: weights", "a Weights", self.weights, "use Weights(time=...).")
+            )
+        if not isinstance(self.guess, str) or self.guess not in GUESSES:
+            hint = did_you_mean(self.guess, GUESSES) if isinstance(self.guess, str) else ""
+            raise ProblemDefinitionError(
+                describe(
+                    "task: guess",
+                    'one of "min-jerk" or "linear"',
+                    repr(self.guess),  # repr: show a string as a string
+                    f'guess="min-jerk" (the default) or guess="linear".{hint}',
+                )
             )
         if self.q0 is None:
             raise ProblemDefinitionError(
@@ -423,7 +453,7 @@ class PointToPoint:
             mayer=mayer,
             boundary_constraints=boundary,
             path_constraints=path,
-            guess=self._guess(q0, qf, att0),
+            guess=self._guess(q0, qf, qd0, qdf, att0),
         )
 
     def _attitude0(self) -> np.ndarray:
@@ -602,7 +632,23 @@ class PointToPoint:
 
         return BoundaryConstraint("end_effector_orientation", misalignment, 3.0)
 
-    def _guess(self, q0: np.ndarray, qf: np.ndarray | None, att0: np.ndarray) -> Guess:
+    def _guess(
+        self,
+        q0: np.ndarray,
+        qf: np.ndarray | None,
+        qd0: np.ndarray,
+        qdf: np.ndarray,
+        att0: np.ndarray,
+    ) -> Guess:
+        """The first NLP's starting point, of the kind ``self.guess`` names."""
+        tf = self._guess_final_time()
+        target = self._reaching_configuration(q0) if qf is None else qf
+        if self.guess == "linear":
+            return self._linear_guess(q0, target, att0, tf)
+        return self._min_jerk_guess(q0, target, qd0, qdf, att0, tf)
+
+    def _guess_final_time(self) -> float:
+        """``tf`` if fixed; if free, 10 s moved into its bounds."""
         # A number or a pair of numbers: checked by _check_times (numpy scalars included).
         given: Any = self.tf
         lo, hi = (float(given), float(given)) if _is_real(given) else (float(v) for v in given)
@@ -613,10 +659,17 @@ class PointToPoint:
                     "task: tf", f"a final time after t0 = {self.t0}", self.tf, "e.g. tf = 5.0."
                 )
             )
-        target = self._reaching_configuration(q0) if qf is None else qf
-        n = self.n_joints
-        rest = np.zeros(n)
-        # Rest to rest along a straight joint-space line, with the mean rate in the middle.
+        return tf
+
+    def _linear_guess(
+        self, q0: np.ndarray, target: np.ndarray, att0: np.ndarray, tf: float
+    ) -> Guess:
+        """Rest to rest along a straight joint-space line, with 1.5 x the mean rate at mid-time.
+
+        The base attitude stays at its initial value and the torques are left to the phase's
+        neutral default: cheap, but inconsistent with the dynamics.
+        """
+        rest = np.zeros(self.n_joints)
         mean_rate = (target - q0) / max(tf - self.t0, 1e-9)
         r_lo, r_hi = self._bounds(self.rate_bounds, "rate_bounds")
         mid_rate = np.clip(1.5 * mean_rate, r_lo, r_hi)
@@ -629,6 +682,35 @@ class PointToPoint:
         if self.tracks_attitude:
             rows = [np.concatenate([r, att0]) for r in rows]
         return Guess(time=times, states=np.array(rows))
+
+    def _min_jerk_guess(
+        self,
+        q0: np.ndarray,
+        target: np.ndarray,
+        qd0: np.ndarray,
+        qdf: np.ndarray,
+        att0: np.ndarray,
+        tf: float,
+    ) -> Guess:
+        """Joints on the minimum-jerk quintic, torques and base attitude that go with it.
+
+        States, torques and attitude all come from one path, so the guess satisfies the
+        dynamics up to the clipping into bounds: IPOPT starts near a feasible point instead of
+        repairing defects first. The path may exceed a rate bound; it is kept whole (a consistent
+        guess) and only the sampled values are clipped, as the transcription clips every guess.
+        """
+        path = _Quintic(self.t0, tf - self.t0, np.stack([q0, target, qd0, qdf]))
+        times = np.linspace(self.t0, tf, GUESS_SAMPLES)
+        q, qd, qdd = path.evaluate(times)
+        tau = _inverse_dynamics(self.robot, q, qd, qdd)
+        columns = [
+            np.clip(q, *self._bounds(self.joint_bounds, "joint_bounds")),
+            np.clip(qd, *self._bounds(self.rate_bounds, "rate_bounds")),
+        ]
+        if self.tracks_attitude:
+            columns.append(_attitude_along(self.robot, path, times, att0))
+        controls = np.clip(tau, *self._bounds(self.torque_bounds, "torque_bounds"))
+        return Guess(time=times, states=np.hstack(columns), controls=controls)
 
     def _reaching_configuration(self, q0: np.ndarray) -> np.ndarray:
         """Joint positions that put the end effector on its target: the guess of ``q(tf)``.
@@ -679,6 +761,102 @@ class PointToPoint:
             J2=float(weights @ np.sum(phase.controls**2, axis=1)),
             J3=float(weights @ np.sum(omega**2, axis=0)),
         )
+
+
+_HERMITE = np.array(
+    [
+        [1.0, 0.0, 0.0, -10.0, 15.0, -6.0],  # value 1 at s = 0
+        [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],  # value 1 at s = 1: the minimum-jerk profile
+        [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],  # slope 1 at s = 0
+        [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],  # slope 1 at s = 1
+    ]
+)
+"""Quintic Hermite bases on ``s`` in ``[0, 1]`` with zero second derivative at both ends (each
+basis is 1 in its own end value or slope, 0 in the other three), in increasing powers of ``s``.
+"""
+
+
+@dataclass(frozen=True)
+class _Quintic:
+    """The quintic joint path with given end positions and rates and zero end accelerations.
+
+    Rest to rest it is the minimum-jerk path ``q0 + (qf - q0)(10 s^3 - 15 s^4 + 6 s^5)`` of
+    Flash & Hogan (J. Neurosci. 5(7), 1985), ``s = (t - t0) / duration``. Evaluated as a sum of
+    the :data:`_HERMITE` bases weighted by the end values, whose integer coefficients make the
+    positions and rates at both ends exactly the given ones (no rounding of ``q0 + (qf - q0)``).
+
+    Attributes
+    ----------
+    t0, duration : float
+        Start and length of the path (s).
+    ends : ndarray, shape (4, n)
+        ``q0, qf, qd0, qdf``.
+    """
+
+    t0: float
+    duration: float
+    ends: np.ndarray
+
+    def evaluate(self, times: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, rates and accelerations at ``times``.
+
+        Each is ``(len(times), n)``, or ``(n,)`` for a single time.
+        """
+        s = (np.asarray(times, dtype=float) - self.t0) / self.duration
+        T = self.duration
+        derivatives = []
+        for order in range(3):  # d^k/dt^k = T^-k d^k/ds^k; the slopes carry a factor T
+            bases = polynomial.polyval(s, polynomial.polyder(_HERMITE.T, order))
+            scale = np.array([T**-order, T**-order, T ** (1 - order), T ** (1 - order)])
+            derivatives.append(bases.T @ (scale[:, None] * self.ends))
+        q, qd, qdd = derivatives
+        return q, qd, qdd
+
+
+def _inverse_dynamics(
+    robot: FreeFloatingRobot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> np.ndarray:
+    """``tau = H*(q) qdd + c*(q, qd)`` at each row of ``(m, n)`` samples.
+
+    The torques that drive the joints along the samples under zero total momentum: the reduced
+    dynamics of ``robot.joint_accelerations``, inverted.
+    """
+    m, n = q.shape
+    functions = robot.functions
+    # map(m) puts the m matrices side by side: column k n + j is column j of sample k.
+    inertia = functions.generalized_inertia.map(m)(q.T).full().reshape(n, m, n)
+    coriolis = functions.reduced_coriolis.map(m)(q.T, qd.T).full()
+    return np.einsum("ikj,kj->ki", inertia, qdd) + coriolis.T
+
+
+def _attitude_along(
+    robot: FreeFloatingRobot, path: _Quintic, times: np.ndarray, att0: np.ndarray
+) -> np.ndarray:
+    """The base attitude at ``times`` ``(m, attitude_dim)`` while the joints follow ``path``.
+
+    With zero total momentum the base angular velocity is a function of ``(q, qd)``, so the
+    attitude is the integral of ``attitude_derivative(att, omega0(q, qd))`` from ``att0``
+    (scipy ``solve_ivp``, RK45, ``rtol = 1e-8``). Quaternions are renormalised (the integrator
+    keeps the unit norm only to its tolerance); the planar angle is kept unwrapped, as the state
+    is.
+    """
+    from scipy.integrate import solve_ivp
+
+    omega_of = robot.functions.base_angular_velocity
+    attitude_rate = robot.functions.attitude_derivative
+
+    def rate(t: float, attitude: np.ndarray) -> np.ndarray:
+        q, qd, _ = path.evaluate(t)
+        return attitude_rate(attitude, omega_of(q, qd)).full().ravel()
+
+    span = (float(times[0]), float(times[-1]))
+    fit = solve_ivp(rate, span, att0, t_eval=times, rtol=1e-8, atol=1e-10)
+    if not fit.success:  # a guess only: fall back to the constant attitude of "linear"
+        return np.tile(att0, (len(times), 1))
+    attitude = fit.y.T
+    if not robot.planar:
+        attitude = attitude / np.linalg.norm(attitude, axis=1, keepdims=True)
+    return attitude
 
 
 def _identifier(name: str) -> str:
