@@ -1,16 +1,18 @@
-"""Machinery every refiner shares: the state it carries, estimating all phases, building meshes.
+"""Machinery every refiner shares: the state it carries, checks of its fields, its ``init`` and
+``step``, estimating all phases, building meshes.
 
-A refiner's ``step`` estimates every phase, stops when every interval meets the tolerance, and
-otherwise asks its own rule for a new mesh per phase. This module guarantees the contract of
-:mod:`freefloat.refinement.base` for all of them: a proposal is never the mesh it was given nor
-one solved before (the refiner stops with a reason instead).
-"""
+A refiner's ``step`` (:func:`refiner_step`) estimates every phase, stops when every interval
+meets the tolerance, and otherwise asks the refiner's own rule for a new mesh per phase: a refiner
+keeps only that rule. This module guarantees the contract of :mod:`freefloat.refinement.base`
+for all of them: a proposal is never the mesh it was given nor one solved before (the refiner
+stops with a reason instead)."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
@@ -21,7 +23,7 @@ from freefloat.ocp import Problem
 from freefloat.refinement._intervals import PhasePolynomials
 from freefloat.refinement.base import RefinementStep
 from freefloat.refinement.estimates import ErrorEstimate, IntervalErrors
-from freefloat.solution import Solution
+from freefloat.solution import PhaseSolution, Solution
 
 Region = tuple[float, float]
 """A span ``(s_lo, s_hi)`` of normalised time."""
@@ -75,38 +77,88 @@ class PhasePlan:
         for end, degree in zip([*inner, hi], degrees, strict=True):
             self.add(end, degree)
 
+    def keep(self, end: float, degree: int, why: str) -> None:
+        """Append a failing interval ending at ``end`` unchanged: the rule cannot refine it,
+        for the reason ``why`` (the step reports it when nothing else changes)."""
+        self.add(end, degree)
+        self.actions["stuck"] += 1
+        self.stuck.append(why)
+
+    def raise_or_keep(
+        self, lo: float, hi: float, n: int, degree: int, max_degree: int, min_width: float
+    ) -> None:
+        """Append ``[lo, hi]`` (``n`` nodes), which the rule does not split, with ``degree`` nodes
+        capped at ``max_degree``; unchanged, as stuck, when ``n`` is already ``max_degree`` (the
+        note says it is too narrow to split: below ``min_width``)."""
+        if n < max_degree:
+            self.add(hi, min(degree, max_degree))
+            self.actions["p"] += 1
+        else:
+            self.keep(
+                hi,
+                n,
+                f"interval [{lo:.6g}, {hi:.6g}] is at max_degree={max_degree} and "
+                f"min_width={min_width:g}",
+            )
+
     def mesh(self) -> Mesh:
         """The mesh planned so far."""
         return Mesh(tuple(self.breakpoints), tuple(self.degrees))
 
 
-def check_tolerance(owner: str, tolerance: object) -> None:
-    """Raise unless ``tolerance`` is a number in (0, 1)."""
-    checks.check_positive(tolerance, f"{owner}: tolerance", 1.0, fix="e.g. 1e-6.")
+@dataclass(frozen=True)
+class FieldChecks:
+    """The checks of one refiner's fields, each message naming the refiner and the field.
 
+    The fields the refiners share (``tolerance``, ``estimate``, ``min_width``) are checked the
+    same way in all of them; each refiner calls the checks in its own order from
+    ``__post_init__``.
+    """
 
-def check_degree(owner: str, name: str, value: object, low: int = 1) -> None:
-    """Raise unless ``value`` is an int in ``[low, MAX_DEGREE]``."""
-    fix = "choose a number of collocation points per interval."
-    checks.check_int(value, f"{owner}: {name}", low, MAX_DEGREE, fix=fix)
+    refiner: object
 
+    @property
+    def owner(self) -> str:
+        """The refiner's class name, which every message starts with."""
+        return type(self.refiner).__name__
 
-def check_positive(owner: str, name: str, value: object, upper: float = math.inf) -> None:
-    """Raise unless ``value`` is a number in ``(0, upper)``."""
-    checks.check_positive(value, f"{owner}: {name}", upper, fix="see the docs.")
+    def tolerance(self) -> None:
+        """Raise unless ``tolerance`` is a number in (0, 1)."""
+        where = f"{self.owner}: tolerance"
+        checks.check_positive(self._value("tolerance"), where, 1.0, fix="e.g. 1e-6.")
 
+    def degree(self, name: str, low: int = 1) -> None:
+        """Raise unless field ``name`` is an int in ``[low, MAX_DEGREE]``."""
+        fix = "choose a number of collocation points per interval."
+        checks.check_int(self._value(name), f"{self.owner}: {name}", low, MAX_DEGREE, fix=fix)
 
-def check_estimate(owner: str, estimate: object) -> None:
-    """Raise unless ``estimate`` implements :class:`ErrorEstimate`."""
-    if not isinstance(estimate, ErrorEstimate):
-        raise ProblemDefinitionError(
-            describe(
-                f"{owner}: estimate",
+    def positive(self, name: str, upper: float = math.inf) -> None:
+        """Raise unless field ``name`` is a number in ``(0, upper)``."""
+        checks.check_positive(
+            self._value(name), f"{self.owner}: {name}", upper, fix="see the docs."
+        )
+
+    def min_width(self) -> None:
+        """Raise unless ``min_width`` (normalised time) is a number in (0, 0.5)."""
+        self.positive("min_width", upper=0.5)
+
+    def estimate(self) -> None:
+        """Raise unless ``estimate`` implements :class:`ErrorEstimate`."""
+        if not isinstance(self._value("estimate"), ErrorEstimate):
+            raise self.failure(
+                "estimate",
                 "an error estimate (MidpointResidual() or IntegrationError())",
-                estimate,
                 "pass an object with an estimate(polynomials) method.",
             )
+
+    def failure(self, name: str, expected: str, fix: str) -> ProblemDefinitionError:
+        """The error for field ``name``, whose value is not ``expected``."""
+        return ProblemDefinitionError(
+            describe(f"{self.owner}: {name}", expected, self._value(name), fix)
         )
+
+    def _value(self, name: str) -> object:
+        return getattr(self.refiner, name)
 
 
 def initial_state(meshes: tuple[Mesh, ...]) -> RefinerState:
@@ -131,14 +183,51 @@ def overlaps(lo: float, hi: float, regions: Sequence[Region]) -> bool:
     return any(lo < r_hi and r_lo < hi for r_lo, r_hi in regions)
 
 
-PlanPhase = Callable[[int, PhasePolynomials, IntervalErrors, tuple[Region, ...], bool], PhasePlan]
-"""``(phase index, polynomials, errors, frozen regions, allow_reduce) -> PhasePlan``."""
+class RefinerFields(Protocol):
+    """What the shared step reads of a refiner: its tolerance and its error estimate."""
+
+    @property
+    def tolerance(self) -> float: ...
+
+    @property
+    def estimate(self) -> ErrorEstimate: ...
+
+
+PlanPhase = Callable[
+    [PhasePolynomials, IntervalErrors, PhaseSolution, tuple[Region, ...], bool], PhasePlan
+]
+"""``(polynomials, errors, phase solution, frozen regions, allow_reduce) -> PhasePlan``: a
+refiner's own rule for one phase (a rule that never coarsens ignores the last three)."""
+
+
+# Bound as every refiner's ``init`` (``init = refiner_init`` in the class body), so its docstring
+# is theirs.
+def refiner_init(self, problem: Problem, meshes: tuple[Mesh, ...]) -> RefinerState:
+    """State before the first solve."""
+    return initial_state(meshes)
+
+
+def refiner_step(
+    refiner: RefinerFields,
+    problem: Problem,
+    solution: Solution,
+    meshes: tuple[Mesh, ...],
+    state: RefinerState | None,
+    rule: PlanPhase,
+) -> RefinementStep:
+    """A refiner's ``step``: estimate every phase with ``refiner.estimate``, then stop or plan
+    every phase with ``rule`` (:func:`run_step`)."""
+    polys, estimates = estimate_all(refiner.estimate, problem, solution)
+    return run_step(
+        refiner.tolerance, polys, estimates, solution.phases, tuple(meshes), state, rule
+    )
 
 
 def run_step(
     tolerance: float,
     polys: tuple[PhasePolynomials, ...],
     estimates: tuple[IntervalErrors, ...],
+    phases: tuple[PhaseSolution, ...],
     meshes: tuple[Mesh, ...],
     state: RefinerState | None,
     plan_phase: PlanPhase,
@@ -168,8 +257,8 @@ def run_step(
     plans: list[PhasePlan] = []
     for allow_reduce in (True, False):
         plans = [
-            plan_phase(i, p, e, frozen[i], allow_reduce)
-            for i, (p, e) in enumerate(zip(polys, estimates, strict=True))
+            plan_phase(p, e, s, frozen[i], allow_reduce)
+            for i, (p, e, s) in enumerate(zip(polys, estimates, phases, strict=True))
         ]
         proposal = tuple(plan.mesh() for plan in plans)
         if proposal not in seen:

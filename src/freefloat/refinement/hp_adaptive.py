@@ -7,21 +7,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import Mesh
 from freefloat.ocp import Problem
-from freefloat.refinement._common import (
-    PhasePlan,
-    RefinerState,
-    Region,
-    check_degree,
-    check_estimate,
-    check_positive,
-    check_tolerance,
-    estimate_all,
-    initial_state,
-    run_step,
-)
+from freefloat.refinement._common import FieldChecks, PhasePlan, refiner_init, refiner_step
 from freefloat.refinement._intervals import PhasePolynomials, curvature_matrices
 from freefloat.refinement.base import RefinementStep
 from freefloat.refinement.estimates import ErrorEstimate, IntervalErrors, MidpointResidual
@@ -98,25 +86,19 @@ class HPAdaptive:
     name: ClassVar[str] = "hp-adaptive"
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        check_tolerance(owner, self.tolerance)
-        check_positive(owner, "r_max", self.r_max)
+        check = FieldChecks(self)
+        check.tolerance()
+        check.positive("r_max")
         if not self.r_max > 1:
-            raise ProblemDefinitionError(
-                describe(
-                    f"{owner}: r_max",
-                    "a ratio > 1 (max curvature / mean curvature is >= 1)",
-                    self.r_max,
-                    "use 3.0.",
-                )
-            )
-        check_degree(owner, "min_degree", self.min_degree)
-        check_degree(owner, "max_degree", self.max_degree, low=self.min_degree)
+            expected = "a ratio > 1 (max curvature / mean curvature is >= 1)"
+            raise check.failure("r_max", expected, "use 3.0.")
+        check.degree("min_degree")
+        check.degree("max_degree", low=self.min_degree)
         if self.split_degree is not None:
-            check_degree(owner, "split_degree", self.split_degree, low=self.min_degree)
-        check_estimate(owner, self.estimate)
-        check_positive(owner, "min_width", self.min_width, upper=0.5)
-        check_degree(owner, "curvature_points", self.curvature_points, low=11)
+            check.degree("split_degree", low=self.min_degree)
+        check.estimate()
+        check.min_width()
+        check.degree("curvature_points", low=11)
 
     @classmethod
     def paper(cls, tolerance: float = 1e-3, **options: Any) -> HPAdaptive:
@@ -128,30 +110,16 @@ class HPAdaptive:
         )
         return cls(tolerance=tolerance, estimate=estimate, **options)
 
-    def init(self, problem: Problem, meshes: tuple[Mesh, ...]) -> RefinerState:
-        """State before the first solve."""
-        return initial_state(meshes)
+    init = refiner_init
 
     def step(
-        self,
-        problem: Problem,
-        solution: Solution,
-        meshes: tuple[Mesh, ...],
-        state: Any,
+        self, problem: Problem, solution: Solution, meshes: tuple[Mesh, ...], state: Any
     ) -> RefinementStep:
         """Estimate the error and apply the paper's p / h rule to every failing interval."""
-        polys, estimates = estimate_all(self.estimate, problem, solution)
+        return refiner_step(self, problem, solution, meshes, state, self._rule)
 
-        def plan(
-            index: int,
-            poly: PhasePolynomials,
-            errors: IntervalErrors,
-            frozen: tuple[Region, ...],
-            allow_reduce: bool,
-        ) -> PhasePlan:
-            return self._plan(poly, errors)[0]
-
-        return run_step(self.tolerance, polys, estimates, tuple(meshes), state, plan)
+    def _rule(self, poly: PhasePolynomials, errors: IntervalErrors, *_: object) -> PhasePlan:
+        return self._plan(poly, errors)[0]
 
     def _plan(self, poly: PhasePolynomials, errors: IntervalErrors) -> tuple[PhasePlan, np.ndarray]:
         mesh = poly.mesh
@@ -185,14 +153,6 @@ class HPAdaptive:
                 degree = self.split_degree if self.split_degree is not None else self.min_degree
                 out.add_split(lo, hi, taus, [degree] * pieces)
                 out.actions["h"] += 1
-            elif n < self.max_degree:
-                out.add(hi, min(raised, self.max_degree))
-                out.actions["p"] += 1
             else:
-                out.add(hi, n)
-                out.actions["stuck"] += 1
-                out.stuck.append(
-                    f"interval [{lo:.6g}, {hi:.6g}] is at max_degree={self.max_degree} and "
-                    f"min_width={self.min_width:g}"
-                )
+                out.raise_or_keep(lo, hi, n, raised, self.max_degree, self.min_width)
         return out, ratios

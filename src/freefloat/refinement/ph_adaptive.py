@@ -7,27 +7,21 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.mesh import Mesh
 from freefloat.ocp import Problem
 from freefloat.refinement._common import (
+    FieldChecks,
     PhasePlan,
-    RefinerState,
     Region,
-    check_degree,
-    check_estimate,
-    check_positive,
-    check_tolerance,
-    estimate_all,
-    initial_state,
     overlaps,
-    run_step,
+    refiner_init,
+    refiner_step,
 )
 from freefloat.refinement._intervals import PhasePolynomials
 from freefloat.refinement.base import RefinementStep
 from freefloat.refinement.estimates import ErrorEstimate, IntegrationError, IntervalErrors
 from freefloat.refinement.formulas import jump_split_points, ph_degree_increase, ph_split_count
-from freefloat.solution import Solution
+from freefloat.solution import PhaseSolution, Solution
 
 
 @dataclass(frozen=True)
@@ -87,43 +81,23 @@ class PHAdaptive:
     name: ClassVar[str] = "ph-adaptive"
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        check_tolerance(owner, self.tolerance)
-        check_degree(owner, "min_degree", self.min_degree, low=2)
-        check_degree(owner, "max_degree", self.max_degree, low=self.min_degree)
-        check_estimate(owner, self.estimate)
+        check = FieldChecks(self)
+        check.tolerance()
+        check.degree("min_degree", low=2)
+        check.degree("max_degree", low=self.min_degree)
+        check.estimate()
         if not isinstance(self.reduce, bool):
-            raise ProblemDefinitionError(
-                describe(f"{owner}: reduce", "True or False", self.reduce, "use True.")
-            )
-        check_positive(owner, "reduce_below", self.reduce_below, upper=1.0)
-        check_positive(owner, "min_width", self.min_width, upper=0.5)
+            raise check.failure("reduce", "True or False", "use True.")
+        check.positive("reduce_below", upper=1.0)
+        check.min_width()
 
-    def init(self, problem: Problem, meshes: tuple[Mesh, ...]) -> RefinerState:
-        """State before the first solve."""
-        return initial_state(meshes)
+    init = refiner_init
 
     def step(
-        self,
-        problem: Problem,
-        solution: Solution,
-        meshes: tuple[Mesh, ...],
-        state: Any,
+        self, problem: Problem, solution: Solution, meshes: tuple[Mesh, ...], state: Any
     ) -> RefinementStep:
         """Estimate the error; refine failing intervals and coarsen over-resolved ones."""
-        polys, estimates = estimate_all(self.estimate, problem, solution)
-        solutions = solution.phases
-
-        def plan(
-            index: int,
-            poly: PhasePolynomials,
-            errors: IntervalErrors,
-            frozen: tuple[Region, ...],
-            allow_reduce: bool,
-        ) -> PhasePlan:
-            return self._plan(poly, errors, solutions[index], frozen, allow_reduce and self.reduce)
-
-        return run_step(self.tolerance, polys, estimates, tuple(meshes), state, plan)
+        return refiner_step(self, problem, solution, meshes, state, self._plan)
 
     # -- the rule -------------------------------------------------------------------------------
 
@@ -131,15 +105,16 @@ class PHAdaptive:
         self,
         poly: PhasePolynomials,
         errors: IntervalErrors,
-        psol,
+        psol: PhaseSolution,
         frozen: tuple[Region, ...],
         allow_reduce: bool,
     ) -> PhasePlan:
         mesh = poly.mesh
         b, e = mesh.breakpoints, errors.errors
         quiet_level = self.reduce_below * self.tolerance
+        reduce = allow_reduce and self.reduce
         quiet = [
-            allow_reduce and e[k] <= quiet_level and not overlaps(b[k], b[k + 1], frozen)
+            reduce and e[k] <= quiet_level and not overlaps(b[k], b[k + 1], frozen)
             for k in range(mesh.n_intervals)
         ]
         out = PhasePlan()
@@ -195,16 +170,8 @@ class PHAdaptive:
                 taus = np.linspace(-1.0, 1.0, pieces + 1)[1:-1]
             out.add_split(lo, hi, taus, [self.min_degree] * pieces)
             out.actions["h"] += 1
-        elif n < self.max_degree:
-            out.add(hi, self.max_degree)
-            out.actions["p"] += 1
         else:
-            out.add(hi, n)
-            out.actions["stuck"] += 1
-            out.stuck.append(
-                f"interval [{lo:.6g}, {hi:.6g}] is at max_degree={self.max_degree} and "
-                f"min_width={self.min_width:g}"
-            )
+            out.raise_or_keep(lo, hi, n, self.max_degree, self.max_degree, self.min_width)
 
     def _passes(
         self,

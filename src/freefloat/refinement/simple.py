@@ -10,18 +10,7 @@ import numpy as np
 
 from freefloat.mesh import Mesh
 from freefloat.ocp import Problem
-from freefloat.refinement._common import (
-    PhasePlan,
-    RefinerState,
-    Region,
-    check_degree,
-    check_estimate,
-    check_positive,
-    check_tolerance,
-    estimate_all,
-    initial_state,
-    run_step,
-)
+from freefloat.refinement._common import FieldChecks, PhasePlan, refiner_init, refiner_step
 from freefloat.refinement._intervals import PhasePolynomials
 from freefloat.refinement.base import RefinementStep
 from freefloat.refinement.estimates import (
@@ -62,44 +51,32 @@ class POnly:
     name: ClassVar[str] = "p-only"
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        check_tolerance(owner, self.tolerance)
-        check_degree(owner, "max_degree", self.max_degree, low=2)
-        check_estimate(owner, self.estimate)
+        check = FieldChecks(self)
+        check.tolerance()
+        check.degree("max_degree", low=2)
+        check.estimate()
 
-    def init(self, problem: Problem, meshes: tuple[Mesh, ...]) -> RefinerState:
-        """State before the first solve."""
-        return initial_state(meshes)
+    init = refiner_init
 
     def step(
         self, problem: Problem, solution: Solution, meshes: tuple[Mesh, ...], state: Any
     ) -> RefinementStep:
         """Raise the degree of the failing intervals by ``N_sf``, up to ``max_degree``."""
-        polys, estimates = estimate_all(self.estimate, problem, solution)
+        return refiner_step(self, problem, solution, meshes, state, self._plan)
 
-        def plan(
-            index: int,
-            poly: PhasePolynomials,
-            errors: IntervalErrors,
-            frozen: tuple[Region, ...],
-            allow_reduce: bool,
-        ) -> PhasePlan:
-            mesh = poly.mesh
-            out = PhasePlan()
-            for k, n in enumerate(mesh.degrees):
-                hi, e = mesh.breakpoints[k + 1], float(errors.errors[k])
-                if e <= self.tolerance:
-                    out.add(hi, n)
-                elif n < self.max_degree:
-                    out.add(hi, min(n + paper_p_increase(e, self.tolerance), self.max_degree))
-                    out.actions["p"] += 1
-                else:
-                    out.add(hi, n)
-                    out.actions["stuck"] += 1
-                    out.stuck.append(f"interval {k} is at max_degree={self.max_degree}")
-            return out
-
-        return run_step(self.tolerance, polys, estimates, tuple(meshes), state, plan)
+    def _plan(self, poly: PhasePolynomials, errors: IntervalErrors, *_: object) -> PhasePlan:
+        mesh = poly.mesh
+        out = PhasePlan()
+        for k, n in enumerate(mesh.degrees):
+            hi, e = mesh.breakpoints[k + 1], float(errors.errors[k])
+            if e <= self.tolerance:
+                out.add(hi, n)
+            elif n < self.max_degree:
+                out.add(hi, min(n + paper_p_increase(e, self.tolerance), self.max_degree))
+                out.actions["p"] += 1
+            else:
+                out.keep(hi, n, f"interval {k} is at max_degree={self.max_degree}")
+        return out
 
 
 @dataclass(frozen=True)
@@ -131,49 +108,37 @@ class HOnly:
     name: ClassVar[str] = "h-only"
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        check_tolerance(owner, self.tolerance)
+        check = FieldChecks(self)
+        check.tolerance()
         if self.degree is not None:
-            check_degree(owner, "degree", self.degree)
-        check_degree(owner, "max_split", self.max_split, low=2)
-        check_estimate(owner, self.estimate)
-        check_positive(owner, "min_width", self.min_width, upper=0.5)
+            check.degree("degree")
+        check.degree("max_split", low=2)
+        check.estimate()
+        check.min_width()
 
-    def init(self, problem: Problem, meshes: tuple[Mesh, ...]) -> RefinerState:
-        """State before the first solve."""
-        return initial_state(meshes)
+    init = refiner_init
 
     def step(
         self, problem: Problem, solution: Solution, meshes: tuple[Mesh, ...], state: Any
     ) -> RefinementStep:
         """Split the failing intervals."""
-        polys, estimates = estimate_all(self.estimate, problem, solution)
+        return refiner_step(self, problem, solution, meshes, state, self._plan)
 
-        def plan(
-            index: int,
-            poly: PhasePolynomials,
-            errors: IntervalErrors,
-            frozen: tuple[Region, ...],
-            allow_reduce: bool,
-        ) -> PhasePlan:
-            mesh = poly.mesh
-            out = PhasePlan()
-            for k, n in enumerate(mesh.degrees):
-                lo, hi, e = mesh.breakpoints[k], mesh.breakpoints[k + 1], float(errors.errors[k])
-                if e <= self.tolerance:
-                    out.add(hi, n)
-                    continue
-                ratio = capped_ratio(e, self.tolerance)
-                pieces = min(max(math.ceil(ratio ** (1.0 / (n + 1))), 2), self.max_split)
-                if (hi - lo) / pieces < self.min_width:
-                    out.add(hi, n)
-                    out.actions["stuck"] += 1
-                    out.stuck.append(f"interval {k} is at min_width={self.min_width:g}")
-                    continue
-                taus = np.linspace(-1.0, 1.0, pieces + 1)[1:-1]
-                degree = n if self.degree is None else self.degree
-                out.add_split(lo, hi, taus, [degree] * pieces)
-                out.actions["h"] += 1
-            return out
-
-        return run_step(self.tolerance, polys, estimates, tuple(meshes), state, plan)
+    def _plan(self, poly: PhasePolynomials, errors: IntervalErrors, *_: object) -> PhasePlan:
+        mesh = poly.mesh
+        out = PhasePlan()
+        for k, n in enumerate(mesh.degrees):
+            lo, hi, e = mesh.breakpoints[k], mesh.breakpoints[k + 1], float(errors.errors[k])
+            if e <= self.tolerance:
+                out.add(hi, n)
+                continue
+            ratio = capped_ratio(e, self.tolerance)
+            pieces = min(max(math.ceil(ratio ** (1.0 / (n + 1))), 2), self.max_split)
+            if (hi - lo) / pieces < self.min_width:
+                out.keep(hi, n, f"interval {k} is at min_width={self.min_width:g}")
+                continue
+            taus = np.linspace(-1.0, 1.0, pieces + 1)[1:-1]
+            degree = n if self.degree is None else self.degree
+            out.add_split(lo, hi, taus, [degree] * pieces)
+            out.actions["h"] += 1
+        return out
