@@ -20,7 +20,7 @@ from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
 from freefloat._core.status import Status
 from freefloat.diagnose import explain
 from freefloat.mesh import Mesh
-from freefloat.nlp import NLPSolver
+from freefloat.nlp import IPOPT_DEFAULTS, NLPSolver
 from freefloat.ocp import Problem
 from freefloat.refinement import RefinementStep, Refiner, get_refiner
 from freefloat.refinement.warm_start import dual_values, primal_values
@@ -280,7 +280,10 @@ def solve(
         Mesh refinement strategy (or its name, see :func:`freefloat.refinement.get_refiner`);
         without one, a single NLP is solved on ``mesh``.
     ipopt : mapping, optional
-        IPOPT options over :data:`freefloat.nlp.IPOPT_DEFAULTS`.
+        IPOPT options over :data:`freefloat.nlp.IPOPT_DEFAULTS`. Without a ``tol`` of its own
+        and with a refiner, IPOPT's ``tol`` is ``min(1e-8, NLP_TOLERANCE_RATIO * tolerance)``
+        of the refiner: a mesh tolerance of 1e-7 gets ``tol = 1e-9`` (an NLP solved to 1e-8
+        caps the accuracy of J near 1e-7 even on an exact mesh).
     limits : Limits, optional
         Stopping limits of the refinement loop.
     auto_scale : bool
@@ -328,7 +331,7 @@ def solve(
         problem=problem,
         scheme=scheme,
         refiner=refiner,
-        ipopt=ipopt,
+        ipopt=_nlp_tolerance(ipopt, refiner),
         limits=limits,
         auto_scale=auto_scale,
         mode=_warm_start_mode(warm_start),
@@ -351,6 +354,23 @@ def solve(
     if throw and not result.success:
         raise SolverError(f"solve failed: {result.status.value}: {result.message}")
     return result
+
+
+NLP_TOLERANCE_RATIO = 1e-2
+"""IPOPT's ``tol`` over the mesh tolerance when the user does not set it (see :func:`solve`):
+the NLP is solved two orders below what the error estimate compares, so that the estimate
+measures the discretisation, not the NLP's residual."""
+
+
+def _nlp_tolerance(ipopt: Mapping[str, Any] | None, refiner: Refiner | None) -> Any:
+    """The IPOPT options with ``tol`` tied to the refiner's tolerance, unless given."""
+    if refiner is None or not isinstance(ipopt or {}, Mapping) or "tol" in (ipopt or {}):
+        return ipopt  # nothing to tie, or not options at all: NLPSolver names the mistake
+    tolerance = getattr(refiner, "tolerance", None)
+    if not isinstance(tolerance, float | int) or not tolerance > 0:
+        return ipopt
+    tied = min(float(IPOPT_DEFAULTS["tol"]), NLP_TOLERANCE_RATIO * float(tolerance))
+    return {**(ipopt or {}), "tol": tied}
 
 
 class StopReason(enum.Enum):

@@ -331,7 +331,9 @@ class NLPSolver:
         IPOPT options, merged over :data:`IPOPT_DEFAULTS`.
     progress : callable, optional
         Called after every IPOPT iteration with ``(iteration, objective)`` (IPOPT's scaled
-        objective); it must be quick and must not raise.
+        objective); it must be quick. A KeyboardInterrupt raised in it (Ctrl-C, or SIGTERM
+        under the command line) stops IPOPT and is raised again by :meth:`solve`; any other
+        exception is CasADi's to report.
     expand : bool
         Expand the MX graph to SX before creating the solver. Default False: the NLP is built
         from Functions mapped over the nodes, whose derivatives CasADi maps too, so the MX graph
@@ -429,6 +431,7 @@ class NLPSolver:
         start = time.perf_counter()
         if self._iterations is not None:
             self._iterations.count = -1  # IPOPT calls back at iteration 0 too
+            self._iterations.interrupted = False
         try:
             out = solver(**args)
         except RuntimeError as error:  # evaluation errors (NaN in user functions, ...)
@@ -447,6 +450,8 @@ class NLPSolver:
                 stats={},
             )
         elapsed = time.perf_counter() - start
+        if self._iterations is not None and self._iterations.interrupted:
+            raise KeyboardInterrupt
         stats = dict(solver.stats())
         raw = str(stats.get("return_status", "unknown"))
         status = _STATUS.get(raw, Status.FAILED)
@@ -496,8 +501,16 @@ class _IterationCallback(ca.Callback):
 
     def eval(self, arg):
         self.count += 1
-        self.report(self.count, float(arg[ca.nlpsol_out().index("f")]))
+        try:
+            self.report(self.count, float(arg[ca.nlpsol_out().index("f")]))
+        except KeyboardInterrupt:
+            # A Ctrl-C or SIGTERM that lands in this Python callback would be swallowed by
+            # CasADi and IPOPT would go on: ask IPOPT to stop, and raise after it has.
+            self.interrupted = True
+            return [1]
         return [0]
+
+    interrupted: bool = False
 
 
 def _split_derivatives(nlp: NLP) -> dict[str, ca.Function]:

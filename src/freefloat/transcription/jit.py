@@ -54,10 +54,22 @@ def find_compiler() -> str | None:
 
 def library_path(function: ca.Function, flags: Sequence[str], directory: Path) -> Path:
     """The cache file of ``function`` compiled with ``flags`` (content-addressed)."""
-    digest = hashlib.sha256()
-    for part in (ca.CasadiMeta.version(), " ".join(flags), function.serialize()):
-        digest.update(part.encode())
-    return directory / f"{function.name()}_{digest.hexdigest()[:20]}.so"
+    return directory / f"{function.name()}_{_digest(function, tuple(flags))}.so"
+
+
+_DIGESTS: dict[tuple[int, tuple[str, ...]], tuple[ca.Function, str]] = {}
+"""Digests already computed, by Function identity (the Function is kept so that its id is not
+reused): serializing the 7-joint node Hessian takes 0.8 s, and a solve asks several times."""
+
+
+def _digest(function: ca.Function, flags: tuple[str, ...]) -> str:
+    key = (id(function), flags)
+    if key not in _DIGESTS:
+        digest = hashlib.sha256()
+        for part in (ca.CasadiMeta.version(), " ".join(flags), function.serialize()):
+            digest.update(part.encode())
+        _DIGESTS[key] = (function, digest.hexdigest()[:20])
+    return _DIGESTS[key][1]
 
 
 def compile_functions(
