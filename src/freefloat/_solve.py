@@ -313,23 +313,14 @@ def solve(
     Result
     """
     start = time.perf_counter()
-    if not isinstance(problem, Problem):
-        raise ProblemDefinitionError(
-            describe(
-                "solve: problem",
-                "a freefloat Problem",
-                type(problem).__name__,
-                "wrap your phases in Problem(...).",
-            )
-        )
-    scheme = Radau() if scheme is None else scheme
+    _check_problem(problem)
     limits = Limits() if limits is None else limits
     if isinstance(refiner, str):
         refiner = get_refiner(refiner)
     _check_arguments(limits, refiner, callback)
     settings = _Settings(
         problem=problem,
-        scheme=scheme,
+        scheme=Radau() if scheme is None else scheme,
         refiner=refiner,
         ipopt=_nlp_tolerance(ipopt, refiner),
         limits=limits,
@@ -354,6 +345,18 @@ def solve(
     if throw and not result.success:
         raise SolverError(f"solve failed: {result.status.value}: {result.message}")
     return result
+
+
+def _check_problem(problem: object) -> None:
+    if not isinstance(problem, Problem):
+        raise ProblemDefinitionError(
+            describe(
+                "solve: problem",
+                "a freefloat Problem",
+                type(problem).__name__,
+                "wrap your phases in Problem(...).",
+            )
+        )
 
 
 NLP_TOLERANCE_RATIO = 1e-2
