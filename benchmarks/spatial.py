@@ -15,10 +15,12 @@ under three variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``before``: ``guess = "linear"``, ``jit = true``: the path freefloat took until now, a
   blocking compile of the node derivatives to C before the first solve, then a straight-line
   first guess;
-* ``after``: ``guess = "min-jerk"``, ``jit = "auto"``: the compile runs in the background while
-  the solve starts in CasADi's virtual machine, and the first mesh after the compile has
-  finished uses the compiled code;
-* ``vm``: ``guess = "min-jerk"``, ``jit = false``: CasADi's virtual machine throughout;
+* ``after``: ``guess = "linear"``, ``jit = "auto"`` (the defaults): the compile runs in the
+  background while the solve starts in CasADi's virtual machine, and the first mesh after the
+  compile has finished uses the compiled code;
+* ``vm``: ``guess = "linear"``, ``jit = false``: CasADi's virtual machine throughout;
+* ``min-jerk``: ``guess = "min-jerk"``, ``jit = "auto"``: the guess consistent with the
+  dynamics (minimum-jerk joint path, inverse-dynamics torques, attitude from momentum);
 
 and two states of the compile cache (``FREEFLOAT_CACHE_DIR``, a fresh temporary folder per case
 and variant): ``cold`` (empty) and ``warm`` (the same folder again, after the cold run and after
@@ -78,8 +80,9 @@ CASES = {
 }
 VARIANTS: dict[str, dict[str, Any]] = {
     "before": {"guess": "linear", "jit": True},
-    "after": {"guess": "min-jerk", "jit": "auto"},
-    "vm": {"guess": "min-jerk", "jit": False},
+    "after": {"guess": "linear", "jit": "auto"},
+    "vm": {"guess": "linear", "jit": False},
+    "min-jerk": {"guess": "min-jerk", "jit": "auto"},
 }
 CACHES = ("cold", "warm")
 QUICK_CASES = ("iiwa", "ur5")
@@ -332,14 +335,15 @@ def markdown(report: dict[str, Any]) -> str:
             "|J(after)|: the variants should reach the same optimum; a large value is a "
             "different local optimum.",
             "",
-            "| case | cache | before / after | vm / after | max \\|J - J(after)\\| / "
-            "\\|J(after)\\| |",
-            "|---|---|---:|---:|---:|",
+            "| case | cache | before / after | vm / after | min-jerk / after | "
+            "max \\|J - J(after)\\| / \\|J(after)\\| |",
+            "|---|---|---:|---:|---:|---:|",
         ]
         for r in ratios:
             lines.append(
                 f"| {r['case']} | {r['cache']} | {fmt(r['before'], '.2f')} | "
-                f"{fmt(r['vm'], '.2f')} | {fmt(r['objective_spread'], '.1e')} |"
+                f"{fmt(r['vm'], '.2f')} | {fmt(r['min-jerk'], '.2f')} | "
+                f"{fmt(r['objective_spread'], '.1e')} |"
             )
     if report.get("fills"):
         lines += [
@@ -365,7 +369,7 @@ def ratio_rows(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
             continue
         row: dict[str, Any] = {"case": case, "cache": cache, "objective_spread": None}
         spreads = []
-        for variant in ("before", "vm"):
+        for variant in ("before", "vm", "min-jerk"):
             row[variant] = None
             other = by_key.get((case, variant, cache))
             if other is None:

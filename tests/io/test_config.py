@@ -515,4 +515,4 @@ def test_task_guess_reaches_the_task(tmp_path, kind):
     path.write_text(BASE)
     default = load_config(path)
     assert "guess" not in default.task
-    assert build_task(default, build_robot(default)).guess == "min-jerk"
+    assert build_task(default, build_robot(default)).guess == "linear"

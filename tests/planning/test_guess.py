@@ -1,4 +1,4 @@
-"""The first-NLP guesses of :class:`PointToPoint`: ``"min-jerk"`` (default) and ``"linear"``.
+"""The first-NLP guesses of :class:`PointToPoint`: ``"linear"`` (default) and ``"min-jerk"``.
 
 The min-jerk guess is checked against what it claims without going through its own code: the
 closed-form minimum-jerk polynomial written out here, finite differences of its own samples,
@@ -27,8 +27,10 @@ PAPER = {
     "rate_bounds": (-1.0, 1.0),
     "torque_bounds": ([-10.0, -8.0], [10.0, 8.0]),
     "weights": Weights(time=0.7, effort=0.1, base=2.0),
+    "guess": "min-jerk",
 }
-"""Table 2 of the paper (free final time in [0.1, 100]: the guess takes tf = 10 s)."""
+"""Table 2 of the paper (free final time in [0.1, 100]: the guess takes tf = 10 s), with the
+min-jerk guess these tests are about."""
 
 
 @pytest.fixture(scope="module")
@@ -49,9 +51,10 @@ def _minimum_jerk(s: np.ndarray, T: float, q0: np.ndarray, qf: np.ndarray):
     return q, qd, qdd
 
 
-def test_default_is_min_jerk_sampled_densely(robot):
+def test_default_is_linear_and_min_jerk_is_sampled_densely(robot):
+    default = {key: value for key, value in PAPER.items() if key != "guess"}
+    assert PointToPoint(robot, qf=QF, **default).guess == "linear"
     task = PointToPoint(robot, qf=QF, **PAPER)
-    assert task.guess == "min-jerk"
     guess = _guess(task)
     assert guess.time.shape == (GUESS_SAMPLES,)
     assert guess.time[0] == 0.0 and guess.time[-1] == 10.0
@@ -157,7 +160,14 @@ def test_planar_base_angle_agrees_with_an_independent_integration(robot):
 def test_spatial_attitude_guess_is_a_unit_quaternion_that_turns():
     robot = ff.robots.get("satellite_iiwa14")
     n = robot.n_joints
-    task = PointToPoint(robot, q0=np.zeros(n), qf=np.full(n, 0.4), tf=8.0, max_base_rotation=0.5)
+    task = PointToPoint(
+        robot,
+        q0=np.zeros(n),
+        qf=np.full(n, 0.4),
+        tf=8.0,
+        max_base_rotation=0.5,
+        guess="min-jerk",
+    )
     guess = _guess(task)
     quaternions = guess.states[:, 2 * n :]
     np.testing.assert_array_equal(quaternions[0], [0.0, 0.0, 0.0, 1.0])
@@ -173,7 +183,7 @@ def test_spatial_attitude_guess_is_a_unit_quaternion_that_turns():
 
 
 def test_linear_guess_is_the_three_row_one(robot):
-    task = PointToPoint(robot, qf=QF, guess="linear", **PAPER)
+    task = PointToPoint(robot, qf=QF, **{**PAPER, "guess": "linear"})
     guess = _guess(task)
     np.testing.assert_array_equal(guess.time, [0.0, 5.0, 10.0])
     np.testing.assert_allclose(guess.states[1], [*(0.5 * (Q0 + QF)), *(0.15 * (QF - Q0))])
@@ -184,14 +194,14 @@ def test_linear_guess_is_the_three_row_one(robot):
     ("value", "fragments"),
     [
         ("min_jerk", ["got 'min_jerk'", "Did you mean 'min-jerk'?"]),
-        ("cubic", ["got 'cubic'", 'one of "min-jerk" or "linear"']),
+        ("cubic", ["got 'cubic'", 'one of "linear" or "min-jerk"']),
         (3, ["got 3"]),
         (None, ["got None"]),
     ],
 )
 def test_guess_kind_is_validated(robot, value, fragments):
     with pytest.raises(ProblemDefinitionError, match="task: guess: expected") as caught:
-        PointToPoint(robot, qf=QF, guess=value, **PAPER)
+        PointToPoint(robot, qf=QF, **{**PAPER, "guess": value})
     message = str(caught.value)
     assert "Fix:" in message
     for fragment in fragments:
@@ -200,7 +210,7 @@ def test_guess_kind_is_validated(robot, value, fragments):
 
 @pytest.mark.parametrize("kind", ["min-jerk", "linear"])
 def test_both_guesses_reach_the_same_optimum(robot, kind):
-    task = PointToPoint(robot, qf=QF, guess=kind, **PAPER)
+    task = PointToPoint(robot, qf=QF, **{**PAPER, "guess": kind})
     result = ff.solve(task.problem(), ff.Mesh.uniform(1, 10), refiner=ff.HPAdaptive(tolerance=1e-6))
     assert result.status is ff.Status.SOLVED, result.message
     assert result.objective == pytest.approx(4.7271916033, rel=1e-9)

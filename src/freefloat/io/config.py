@@ -9,7 +9,7 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [robot]            library = "seed_two_link" | urdf = "arm.urdf" | [robot.planar] table
     [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
                        base_attitude0, base_attitude_final, max_base_rotation, max_joints,
-                       guess ("min-jerk" | "linear", default "min-jerk")
+                       guess ("linear" | "min-jerk", default "linear")
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,

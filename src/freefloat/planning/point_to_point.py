@@ -39,7 +39,7 @@ from freefloat.planning.size import MAX_JOINTS, check_size
 
 ArrayLike = Sequence[float] | np.ndarray | float
 
-GUESSES = ("min-jerk", "linear")
+GUESSES = ("linear", "min-jerk")
 """The kinds of first-NLP guess :class:`PointToPoint` builds (its ``guess`` field)."""
 
 GUESS_SAMPLES = 41
@@ -194,16 +194,18 @@ class PointToPoint:
         Largest robot accepted (default :data:`freefloat.planning.size.MAX_JOINTS`): the cost
         grows as joints squared, a robot above it is refused with the estimate, and one expected
         to be slow is warned about (:func:`freefloat.planning.size.check_size`).
-    guess : {"min-jerk", "linear"}
+    guess : {"linear", "min-jerk"}
         The first NLP's starting point (later meshes start from the previous solution).
-        ``"min-jerk"`` (default): the joints follow the minimum-jerk quintic from ``(q0, qd0)``
+        ``"linear"`` (default): rest at ``q0``, the mean rate at mid-time, rest at the target,
+        the base attitude held constant and no torque guess (a neutral value inside the
+        bounds). ``"min-jerk"``: the joints follow the minimum-jerk quintic from ``(q0, qd0)``
         to ``(qf, qdf)`` (the inverse-kinematics solution for an end-effector target) with zero
         end accelerations, the torques are the inverse dynamics along it and the base attitude
         is integrated from the zero-momentum condition, so the guess nearly satisfies the
-        dynamics. ``"linear"``: rest at ``q0``, the mean rate at mid-time, rest at the target,
-        the base attitude held constant and no torque guess (a neutral value inside the
-        bounds). Either is clipped into the bounds. Try ``"linear"`` if IPOPT struggles from
-        the default.
+        dynamics, and the first NLP converges in fewer iterations; but on the spatial examples
+        it ends in a worse local minimum (7-DOF reach: J = 0.0796 against 0.0753; UR5 reach:
+        0.281 against 0.264; ``benchmarks/results/spatial.md``), so it is not the default.
+        Either is clipped into the bounds.
     """
 
     robot: FreeFloatingRobot
@@ -223,7 +225,7 @@ class PointToPoint:
     base_attitude0: ArrayLike | None = None
     name: str = "motion"
     max_joints: int = MAX_JOINTS
-    guess: str = "min-jerk"
+    guess: str = "linear"
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, FreeFloatingRobot):
@@ -246,9 +248,9 @@ class PointToPoint:
             raise ProblemDefinitionError(
                 describe(
                     "task: guess",
-                    'one of "min-jerk" or "linear"',
+                    'one of "linear" or "min-jerk"',
                     repr(self.guess),  # repr: show a string as a string
-                    f'guess="min-jerk" (the default) or guess="linear".{hint}',
+                    f'guess="linear" (the default) or guess="min-jerk".{hint}',
                 )
             )
         if self.q0 is None:
