@@ -224,7 +224,10 @@ def test_a_background_compile_returns_at_once_and_outlives_its_process(tmp_path)
     assert float(seconds) < 0.8 and done == "False"
     assert not list(cache.glob("*.so"))  # the process has exited; the compiler still runs
     deadline = time.perf_counter() + 30
-    while not list(cache.glob("*.so")) and time.perf_counter() < deadline:
+    # The shell renames the library into place, then removes its build folder: wait for both.
+    while time.perf_counter() < deadline and (
+        not list(cache.glob("*.so")) or list(cache.glob(".build-*"))
+    ):
         time.sleep(0.05)
     assert len(list(cache.glob("*.so"))) == 1
     assert not list(cache.glob("*.tmp")) and not list(cache.glob(".build-*"))
