@@ -265,3 +265,22 @@ def test_jit_true_reports_its_compile_time_on_the_first_mesh(tmp_path):
     assert 0 < first.compile_time <= first.build_time
     assert all(row.compile_time == 0.0 for row in rest)
     assert {row.derivative_code for row in result.history} == {"compiled"}
+
+
+def test_a_background_compile_runs_at_the_lowest_priority(tmp_path, monkeypatch):
+    """Beside a solve the compiler must not take its core; a compile the solve waits for may."""
+    import shutil
+
+    if shutil.which("nice") is None:
+        pytest.skip("no nice command")
+    script = tmp_path / "cc-niceness"
+    log = tmp_path / "niceness.log"
+    script.write_text(
+        f'#!/bin/sh\nnice >> {log}\nwhile [ "$1" != "-o" ]; do shift; done\n: > "$2"\n'
+    )
+    script.chmod(0o755)
+    monkeypatch.setenv("CC", str(script))
+    monkeypatch.setattr(jit.ca, "external", lambda name, path: path)
+    jit.start_compile([_function("node_jac")], directory=tmp_path / "a").wait()
+    jit.compile_functions([_function("node_hess")], directory=tmp_path / "b")
+    assert log.read_text().split() == ["19", "0"]

@@ -89,7 +89,7 @@ def compile_functions(
     SolverError
         When no C compiler is found or compiling fails (with the compiler's last message).
     """
-    return start_compile(functions, flags=flags, directory=directory).wait()
+    return start_compile(functions, flags=flags, directory=directory, background=False).wait()
 
 
 def is_cached(
@@ -187,12 +187,16 @@ def start_compile(
     *,
     flags: Sequence[str] = DEFAULT_FLAGS,
     directory: str | os.PathLike[str] | None = None,
+    background: bool = True,
 ) -> PendingCompile:
     """Start compiling every library of ``functions`` the cache lacks; return at once.
 
     Each library has its own lock (``.NAME.lock`` in the cache): a library another process is
     compiling is not compiled again, and two solves needing different Functions compile them at
-    the same time. C code generation runs here (seconds); the compiler in the background.
+    the same time. C code generation runs here (seconds); the compiler in the background, at
+    the lowest CPU priority when ``background`` (``nice -n 19``): on a 2-core machine a compiler
+    at normal priority took a core from the solve it runs beside (the UR5 reach: 57 s against
+    37 s in the virtual machine alone).
 
     Raises
     ------
@@ -217,11 +221,13 @@ def start_compile(
             )
         _make_directory(folder)
         for function, target in missing:
-            jobs.append(_start_job(function, target, compiler, list(flags)))
+            jobs.append(_start_job(function, target, compiler, list(flags), background))
     return PendingCompile(functions, paths, tuple(jobs))
 
 
-def _start_job(function: ca.Function, target: Path, compiler: str, flags: list[str]) -> _Job:
+def _start_job(
+    function: ca.Function, target: Path, compiler: str, flags: list[str], background: bool
+) -> _Job:
     log = target.with_name(f".{target.name}.log")
     lock = _open_lock(target)
     if not _try_lock(lock):
@@ -236,7 +242,9 @@ def _start_job(function: ca.Function, target: Path, compiler: str, flags: list[s
         generator.add(function)
         generator.generate(str(work) + os.sep)
         partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+        nice = ["nice", "-n", "19"] if background and shutil.which("nice") else []
         compile_command = [
+            *nice,
             compiler,
             *flags,
             "-shared",
