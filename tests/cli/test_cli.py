@@ -350,10 +350,17 @@ def test_ctrl_c_inside_ipopt_exits_130_and_keeps_its_results(config, tmp_path, m
         )
 
     monkeypatch.setattr(freefloat.io.run, "solve", like_casadi)
-    out = tmp_path / "out"
-    code = main(["solve", str(config), "--out", str(out), "--no-figures", "--quiet"])
+    # A shell starts background jobs with SIGINT ignored, and a run respects an ignored SIGINT:
+    # give this test Python's own handler whatever launched the suite.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        out = tmp_path / "out"
+        code = main(["solve", str(config), "--out", str(out), "--no-figures", "--quiet"])
+        handler_after = signal.getsignal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert code == EXIT_INTERRUPTED
     data = _summary(out)
     assert data["status"] == "interrupted"
     assert data["message"].startswith("interrupted (Ctrl-C): NLP on mesh iteration 0")
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    assert handler_after is signal.default_int_handler  # handler restored
