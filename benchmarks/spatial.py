@@ -294,9 +294,10 @@ def markdown(report: dict[str, Any]) -> str:
         f"compiler: {report['compiler']}. Timeout {report['timeout']:g} s per run.",
         "",
         'Variants: `before` = `guess = "linear"`, `jit = true` (blocking compile, then '
-        'solve); `after` = `guess = "min-jerk"`, `jit = "auto"` (compile in the '
-        'background, solve in the virtual machine meanwhile); `vm` = `guess = "min-jerk"`, '
-        "`jit = false`. Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
+        'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (compile in the '
+        'background, solve in the virtual machine meanwhile); `vm` = `guess = "linear"`, '
+        '`jit = false`; `min-jerk` = `guess = "min-jerk"`, `jit = "auto"`. '
+        "Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
         "after the cold run and its compiles. "
         + (
             "`--quick`: warm only, freefloat's own cache (filled first where it lacked a "
