@@ -109,6 +109,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     import os
 
+    from freefloat.nlp.threads import limit_linear_algebra_threads
+
+    # One BLAS thread under MUMPS: faster on collocation NLPs (see freefloat.nlp.threads).
+    limit_linear_algebra_threads(1)
+
     def closed_output() -> int:
         # Point stdout at /dev/null: what is still buffered would otherwise fail again when
         # the interpreter flushes it on exit ("Exception ignored ... BrokenPipeError").

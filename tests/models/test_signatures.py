@@ -52,9 +52,9 @@ def test_momentum_variants_agree_with_the_twist():
 
 def test_unknown_names_are_attribute_errors():
     robot = robots.seed_two_link()
-    assert not hasattr(robot.functions, "inverse_dynamics")
+    assert not hasattr(robot.functions, "composite_rigid_body")
     assert not hasattr(robot.functions, "generalized_inertia_with_momentum")
-    assert not hasattr(robot.expressions, "inverse_dynamics")
+    assert not hasattr(robot.expressions, "composite_rigid_body")
 
 
 def test_a_used_robot_pickles_without_its_functions():

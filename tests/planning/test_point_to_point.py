@@ -250,7 +250,8 @@ def test_spatial_task_builds_and_its_dynamics_evaluate():
     phase = task.phase()
     assert phase.state_names[2 * n :] == ("e0_x", "e0_y", "e0_z", "n0")
     names = {c.name for c in phase.boundary_constraints}
-    assert {"unit_quaternion_final", "end_effector_position", "base_rotation_final"} <= names
+    assert {"end_effector_position", "base_rotation_final"} <= names
+    assert "unit_quaternion_final" not in names  # the targets read the normalised quaternion
     rng = np.random.default_rng(0)
     quaternion = np.array([0.0, 0.0, 0.0, 1.0])
     x = np.concatenate([0.3 * rng.standard_normal(n), 0.2 * rng.standard_normal(n), quaternion])
@@ -263,3 +264,45 @@ def test_spatial_task_builds_and_its_dynamics_evaluate():
     assert abs(float(xdot[2 * n :] @ quaternion)) < 1e-12
     assert float(np.asarray(path).ravel()[0]) == pytest.approx(1.0)  # no rotation yet
     assert np.all(np.asarray(integrands) >= 0)
+
+
+def test_spatial_targets_read_the_quaternion_normalised():
+    """Scaling the state's quaternion leaves every attitude-dependent target unchanged.
+
+    The transcription does not keep the quaternion's norm exactly; the targets must not depend
+    on it (a norm constraint instead made the 7-DOF reach's first NLP take 509 iterations).
+    """
+    robot = ff.robots.get("satellite_iiwa14")
+    n = robot.n_joints
+    final = np.array([0.0, 0.0, np.sin(0.05), np.cos(0.05)])
+    task = PointToPoint(
+        robot,
+        q0=np.zeros(n),
+        end_effector=EndEffectorTarget(robot.frame_names[-1], [0.5, 0.2, 1.0], np.eye(3)),
+        max_base_rotation=0.2,
+        base_attitude_final=final,
+        weights=Weights(time=1.0),
+    )
+    phase = task.phase()
+    rng = np.random.default_rng(1)
+    quaternion = np.array([0.1, -0.2, 0.05, 0.97])
+    quaternion /= np.linalg.norm(quaternion)
+    joints = np.concatenate([0.3 * rng.standard_normal(n), np.zeros(n)])
+    x_unit, x_scaled = (np.concatenate([joints, s * quaternion]) for s in (1.0, 1.03))
+    for constraint in phase.boundary_constraints:
+        if constraint.name in (
+            "end_effector_position",
+            "end_effector_orientation",
+            "base_attitude_final",
+            "base_rotation_final",
+        ):
+            a = np.asarray(constraint.function(0.0, x_unit, 8.0, x_unit, [])).ravel()
+            b = np.asarray(constraint.function(0.0, x_scaled, 8.0, x_scaled, [])).ravel()
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12, err_msg=constraint.name)
+    (rotation,) = [c for c in phase.path_constraints if c.name == "base_rotation"]
+    u = np.zeros(n)
+    np.testing.assert_allclose(
+        float(rotation.function(0.0, x_scaled, u, [])),
+        float(rotation.function(0.0, x_unit, u, [])),
+        rtol=1e-12,
+    )

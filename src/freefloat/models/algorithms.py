@@ -55,6 +55,7 @@ __all__ = [
     "frame_position",
     "generalized_inertia",
     "generalized_jacobian",
+    "inverse_dynamics",
     "joint_accelerations",
     "joint_accelerations_schur",
     "mass_matrix",
@@ -155,6 +156,32 @@ def bias_forces(robot: FreeFloatingRobot, q: AnyExpr, qd: AnyExpr, base_twist: A
     twist = _expand(robot, base_twist)
     return dynamics.bias_forces(
         robot.tree, _kin(robot, q), kinematics.column(qd), twist, robot.planar
+    )
+
+
+def inverse_dynamics(
+    robot: FreeFloatingRobot,
+    q: AnyExpr,
+    qd: AnyExpr,
+    qdd: AnyExpr,
+    base_twist: AnyExpr,
+    base_acceleration: AnyExpr,
+) -> AnyExpr:
+    """Floating-base RNEA (k + n, 1): ``[base wrench; joint forces]`` for the given motion.
+
+    ``base_acceleration`` (k, 1) is the base's spatial acceleration in the instantaneous base
+    frame (:func:`freefloat.models.dynamics.inverse_dynamics`); a free-floating motion has a zero
+    base wrench.
+    """
+    col = kinematics.column
+    return dynamics.inverse_dynamics(
+        robot.tree,
+        _kin(robot, q),
+        col(qd),
+        col(qdd),
+        _expand(robot, base_twist),
+        _expand(robot, base_acceleration),
+        robot.planar,
     )
 
 

@@ -64,6 +64,57 @@ def bias_forces(
     return ca.vertcat(base, *joint_forces)
 
 
+def inverse_dynamics(
+    tree: KinematicTree,
+    kin: TreeKinematics,
+    qd: AnyExpr,
+    qdd: AnyExpr,
+    twist: AnyExpr,
+    base_acceleration: AnyExpr,
+    planar: bool,
+) -> AnyExpr:
+    """Floating-base recursive Newton-Euler: the forces that produce the given accelerations.
+
+    ``RNEA(q, V, A) = H(q) A + C(q, V)`` with ``V = [V_0; qd]`` and ``A = [A_0; qdd]``
+    (Featherstone 2008, §9.3, no gravity), in the instantaneous base frame of the module
+    docstring: ``A_0`` is the base's spatial acceleration in that frame, the same quantity the
+    articulated-body algorithm of :func:`joint_accelerations` solves for.
+
+    Parameters
+    ----------
+    twist, base_acceleration : (6, 1)
+        Base twist ``V_0`` and spatial acceleration ``A_0`` (planar: only ``[0, 1, 5]`` nonzero).
+
+    Returns
+    -------
+    (6 + n, 1) or, planar, (3 + n, 1)
+        ``[f_b; tau]``: the wrench on the base (zero for a free-floating robot) and the joint
+        forces.
+    """
+    n = tree.n_joints
+    inertias = body_inertias(tree, kin)
+    twists = body_twists(tree, kin, qd, twist)
+    accel: list[AnyExpr] = [ca.DM.zeros(6, 1)] * len(tree.bodies)
+    accel[tree.base] = base_acceleration
+    for j in range(n):
+        p, c = tree.parent_body[j], tree.child_body[j]
+        s = kin.subspace[j]
+        accel[c] = accel[p] + s * qdd[j] + motion_cross(twists[c], s * qd[j])
+    forces = [
+        inertia.apply(accel[i]) + force_cross(twists[i], inertia.apply(twists[i]))
+        for i, inertia in enumerate(inertias)
+    ]
+    joint_forces: list[AnyExpr] = [ca.DM(0)] * n
+    for j in reversed(range(n)):
+        p, c = tree.parent_body[j], tree.child_body[j]
+        joint_forces[j] = ca.dot(kin.subspace[j], forces[c])
+        forces[p] = forces[p] + forces[c]
+    base = forces[tree.base]
+    if planar:
+        base = base[list(PLANAR_ROWS)]
+    return ca.vertcat(base, *joint_forces)
+
+
 def reduced_coriolis(
     tree: KinematicTree, kin: TreeKinematics, qd: AnyExpr, planar: bool
 ) -> AnyExpr:

@@ -54,6 +54,10 @@ class FreeFloatingRobot:
         Names of the frames that are end effectors (for planning tasks).
     source : str, optional
         Where the parameters come from (citation), for documentation.
+    base_size : (float, float, float), optional
+        Size of the box the base is drawn as (x, y, z extents in the base frame, m), centred at
+        the base frame origin: a satellite bus. For drawing only; default ``None`` draws a box
+        that reaches the farthest joint mounted on the base.
     """
 
     tree: KinematicTree
@@ -61,6 +65,7 @@ class FreeFloatingRobot:
     name: str = "robot"
     end_effectors: tuple[str, ...] = ()
     source: str = ""
+    base_size: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.tree, KinematicTree):
@@ -90,6 +95,8 @@ class FreeFloatingRobot:
                 raise ModelError(f"end_effectors: {error}") from None
         if self.planar:
             _check_planar(self.tree)
+        if self.base_size is not None:
+            object.__setattr__(self, "base_size", _check_size(self.base_size))
 
     @classmethod
     def from_parts(
@@ -102,10 +109,11 @@ class FreeFloatingRobot:
         name: str = "robot",
         end_effectors: Sequence[str] = (),
         source: str = "",
+        base_size: tuple[float, float, float] | None = None,
     ) -> FreeFloatingRobot:
         """Build the tree and the robot in one call (same parameters as the two classes)."""
         tree = KinematicTree(tuple(bodies), tuple(joints), tuple(frames))
-        return cls(tree, planar, name, tuple(end_effectors), source)
+        return cls(tree, planar, name, tuple(end_effectors), source, base_size)
 
     # -- sizes and names -----------------------------------------------------------------------
     @property
@@ -223,6 +231,24 @@ class FreeFloatingRobot:
         """Floating-base bias forces (k + n,) at a base twist (base frame), no gravity."""
         return self._evaluate("bias_forces", q=q, qd=qd, base_twist=base_twist)
 
+    def inverse_dynamics(
+        self, q: object, qd: object, qdd: object, base_twist: object, base_acceleration: object
+    ) -> np.ndarray:
+        """Floating-base RNEA (k + n,): ``[base wrench; joint forces]`` of a motion, no gravity.
+
+        ``base_acceleration`` is the base's spatial acceleration in the instantaneous base frame;
+        for a free-floating motion (the base twist from the momentum, ``qdd`` from
+        :meth:`joint_accelerations`) the base wrench is zero and the joint forces are ``tau``.
+        """
+        return self._evaluate(
+            "inverse_dynamics",
+            q=q,
+            qd=qd,
+            qdd=qdd,
+            base_twist=base_twist,
+            base_acceleration=base_acceleration,
+        )
+
     # -- momentum and base motion --------------------------------------------------------------
     def base_twist(self, q: object, qd: object, *, momentum: object | None = None) -> np.ndarray:
         """Base twist (6,) ``[v0; w0]`` (planar (3,) ``[v_x, v_y, w_z]``) in the base frame.
@@ -323,6 +349,23 @@ class FreeFloatingRobot:
         ``omega0`` is the base angular velocity in the base frame (3,) (planar (1,)), rad/s.
         """
         return self._evaluate("attitude_derivative", base_attitude=base_attitude, omega0=omega0)
+
+
+def _check_size(size: object) -> tuple[float, float, float]:
+    try:
+        values = np.asarray(size, dtype=float)
+    except (TypeError, ValueError):
+        values = np.array(np.nan)
+    if values.shape != (3,) or not np.all(np.isfinite(values)) or not np.all(values > 0):
+        raise ModelError(
+            describe(
+                "base_size",
+                "three positive extents (x, y, z) in m",
+                size,
+                "e.g. base_size=(1.2, 1.2, 1.5).",
+            )
+        )
+    return (float(values[0]), float(values[1]), float(values[2]))
 
 
 def _check_planar(tree: KinematicTree) -> None:

@@ -90,6 +90,7 @@ def _identity(robot: FreeFloatingRobot) -> np.ndarray:
 
 _PER_JOINT = ("one entry per joint", "one entry per joint")
 _TWIST = ("[v0 (3), w0 (3)] in the base frame", "[v_x, v_y, w_z]")
+_ACCELERATION = ("[a0 (3), alpha0 (3)] in the base frame", "[a_x, a_y, alpha_z]")
 _QUATERNION = "a quaternion [e_x, e_y, e_z, n]"
 _ATTITUDE = (_QUATERNION, "the base angle about z, rad")
 _OMEGA = ("base angular velocity", "base angular velocity")
@@ -99,9 +100,11 @@ _POSITION = ("a world-frame position, m", "a world-frame position, m")
 ARGUMENTS: dict[str, Argument] = {
     "q": Argument("q", lambda r: r.n_joints, _PER_JOINT),
     "qd": Argument("qd", lambda r: r.n_joints, _PER_JOINT),
+    "qdd": Argument("qdd", lambda r: r.n_joints, _PER_JOINT),
     "tau": Argument("tau", lambda r: r.n_joints, _PER_JOINT),
     MOMENTUM: Argument("h", lambda r: r.twist_dim, _TWIST),
     "base_twist": Argument("twist", lambda r: r.twist_dim, _TWIST),
+    "base_acceleration": Argument("base_acceleration", lambda r: r.twist_dim, _ACCELERATION),
     "base_position": Argument("base_position", lambda r: r.position_dim, _POSITION, _origin),
     "com": Argument("com", lambda r: r.position_dim, _POSITION, _origin),
     "base_attitude": Argument("base_attitude", lambda r: r.attitude_dim, _ATTITUDE, _identity),
@@ -172,6 +175,7 @@ QUANTITIES: dict[str, Quantity] = {
         Quantity(algorithms.reduced_coriolis, "c"),
         Quantity(algorithms.mass_matrix, "M", "matrix"),
         Quantity(algorithms.bias_forces, "c"),
+        Quantity(algorithms.inverse_dynamics, "f"),
         Quantity(algorithms.base_twist, "twist"),
         Quantity(algorithms.base_angular_velocity, "omega0"),
         Quantity(algorithms.base_linear_velocity, "v0"),

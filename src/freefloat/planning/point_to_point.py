@@ -490,14 +490,10 @@ class PointToPoint:
         robot, n = self.robot, self.n_joints
         boundary: list[BoundaryConstraint] = []
         path: list[PathConstraint] = []
-        if self.tracks_attitude and not robot.planar:
-            # Keep the quaternion unit along the path: the ODE preserves the norm only up to
-            # discretisation error, and the end-effector pose depends on it.
-            boundary.append(
-                BoundaryConstraint(
-                    "unit_quaternion_final", lambda t0, x0, tf, xf, p: ca.sumsqr(xf[2 * n :]), 1.0
-                )
-            )
+
+        def unit(attitude):
+            return _unit_attitude(attitude, robot.planar)
+
         if self.end_effector is not None:
             target = self.end_effector
             position = _floats(target.position, "task: end_effector.position", "coordinates")
@@ -515,7 +511,7 @@ class PointToPoint:
             com = np.zeros(robot.position_dim)
 
             def end_position(t0, x0, tf, xf, p):
-                q, att = xf[0:n], xf[2 * n :]
+                q, att = xf[0:n], unit(xf[2 * n :])
                 return frame_position(q, base_position(q, att, com), att) - position
 
             boundary.append(BoundaryConstraint("end_effector_position", end_position, 0.0))
@@ -545,7 +541,7 @@ class PointToPoint:
                 boundary.append(
                     BoundaryConstraint(
                         "base_attitude_final",
-                        lambda t0, x0, tf, xf, p: ca.dot(xf[2 * n :], final) ** 2,
+                        lambda t0, x0, tf, xf, p: ca.dot(unit(xf[2 * n :]), final) ** 2,
                         1.0,
                     )
                 )
@@ -582,14 +578,14 @@ class PointToPoint:
                 path.append(
                     PathConstraint(
                         "base_rotation",
-                        lambda t, x, u, p: ca.dot(x[2 * n :], att0) ** 2,
+                        lambda t, x, u, p: ca.dot(unit(x[2 * n :]), att0) ** 2,
                         (floor, 1.0),
                     )
                 )
                 boundary.append(  # at tf too (not a collocation node), as in the planar case
                     BoundaryConstraint(
                         "base_rotation_final",
-                        lambda t0, x0, tf, xf, p: ca.dot(xf[2 * n :], att0) ** 2,
+                        lambda t0, x0, tf, xf, p: ca.dot(unit(xf[2 * n :]), att0) ** 2,
                         (floor, 1.0),
                     )
                 )
@@ -630,7 +626,8 @@ class PointToPoint:
 
         def misalignment(t0, x0, tf, xf, p):
             # trace(R_target^T R) = 3 exactly when the two rotations agree.
-            return ca.trace(ca.mtimes(wanted.T, orientation(xf[0:n], xf[2 * n :])))
+            attitude = _unit_attitude(xf[2 * n :], robot.planar)
+            return ca.trace(ca.mtimes(wanted.T, orientation(xf[0:n], attitude)))
 
         return BoundaryConstraint("end_effector_orientation", misalignment, 3.0)
 
@@ -859,6 +856,19 @@ def _attitude_along(
     if not robot.planar:
         attitude = attitude / np.linalg.norm(attitude, axis=1, keepdims=True)
     return attitude
+
+
+def _unit_attitude(attitude, planar: bool):
+    """The base attitude a target sees: the state's quaternion scaled to unit norm.
+
+    The attitude ODE keeps the quaternion's norm only up to the discretisation error, so every
+    target reads the normalised value rather than constraining the norm. A constraint
+    ``|quat(tf)| = 1`` would instead ask the discretisation error to vanish in one direction, an
+    artificial and very nonlinear condition on the joint motion: on the 7-DOF reach it made the
+    first NLP take 509 iterations and end only "acceptable"; with the normalised attitude it
+    takes 42 and ends optimal. A planar attitude (an angle) is returned as it is.
+    """
+    return attitude if planar else attitude / ca.norm_2(attitude)
 
 
 def _identifier(name: str) -> str:

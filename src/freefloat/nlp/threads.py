@@ -1,0 +1,58 @@
+"""The thread count of the BLAS under IPOPT's linear solver (CasADi's bundled OpenBLAS).
+
+MUMPS factors the KKT matrices of a collocation NLP as many small dense fronts; there, more BLAS
+threads add synchronisation without parallel work. Measured on the UR5 reach of
+``benchmarks/spatial.py`` (2 cores, ``benchmarks/results/spatial_ur5_1thread.md``): with one
+thread the virtual-machine solve took 27.0 s against 40.7 s with OpenBLAS's default, and IPOPT
+needed 124 iterations against 146 for the same optimum (the factorisations differ in rounding).
+
+OpenBLAS reads ``OPENBLAS_NUM_THREADS`` once, when the library loads, which ``import casadi``
+does before any command line code runs; so the count is set through OpenBLAS's own
+``openblas_set_num_threads``, found in CasADi's package folder.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+ENVIRONMENT = "OPENBLAS_NUM_THREADS"
+"""A user's own setting of this variable wins over :func:`limit_linear_algebra_threads`."""
+
+
+def _library() -> ctypes.CDLL | None:
+    import casadi
+
+    folder = Path(casadi.__file__).parent
+    for path in sorted(folder.glob("libcasadi-tp-openblas.so*")):
+        try:
+            library = ctypes.CDLL(str(path))
+        except OSError:
+            continue
+        if hasattr(library, "openblas_set_num_threads"):
+            return library
+    return None
+
+
+def linear_algebra_threads() -> int | None:
+    """Threads CasADi's OpenBLAS uses now; ``None`` where CasADi has no OpenBLAS of its own."""
+    library = _library()
+    if library is None or not hasattr(library, "openblas_get_num_threads"):
+        return None
+    return int(library.openblas_get_num_threads())
+
+
+def limit_linear_algebra_threads(threads: int = 1) -> bool:
+    """Run CasADi's OpenBLAS on ``threads`` threads, unless the user set ``OPENBLAS_NUM_THREADS``.
+
+    Returns whether the count was set. A CasADi build linked against another BLAS is left as
+    it is (``False``).
+    """
+    if os.environ.get(ENVIRONMENT):
+        return False
+    library = _library()
+    if library is None:
+        return False
+    library.openblas_set_num_threads(int(threads))
+    return True
