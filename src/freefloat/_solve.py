@@ -26,7 +26,7 @@ from freefloat.refinement import RefinementStep, Refiner, get_refiner
 from freefloat.refinement.warm_start import dual_values, primal_values
 from freefloat.solution import Solution, build_solution
 from freefloat.transcription import Derivatives, Radau, Scheme, guess_values, transcribe
-from freefloat.transcription.derivatives import as_derivatives
+from freefloat.transcription.derivatives import as_derivatives, start_deferred_compiles
 
 DEFAULT_MESH = Mesh.uniform(10, 4)
 """Initial mesh when none is given: ten intervals of four points (GPOPS-II's default)."""
@@ -342,6 +342,7 @@ def solve(
         except KeyboardInterrupt:
             state = _interrupted(state)
     result = _terminate(settings, state)
+    start_deferred_compiles()  # jit="auto" on a small machine: compile for the next solve
     if throw and not result.success:
         raise SolverError(f"solve failed: {result.status.value}: {result.message}")
     return result

@@ -19,6 +19,7 @@ def test_a_slow_compile_runs_beside_the_solve_and_is_announced(tmp_path, monkeyp
     monkeypatch.setenv("CC", str(compiler))
     monkeypatch.setenv("FREEFLOAT_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)  # the seed arm compiles
+    monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 1)  # cores to spare
     config = load_config(EXAMPLES / "seed_two_link.toml")
     assert config.method.jit == "auto"
     lines: list[str] = []
@@ -27,4 +28,21 @@ def test_a_slow_compile_runs_beside_the_solve_and_is_announced(tmp_path, monkeyp
     assert run.wall_time < 25  # far less than the 30 s compile: the solve did not wait
     assert {row.derivative_code for row in run.result.history} == {"vm"}
     assert any("in the background" in line and "meanwhile" in line for line in lines)
-    assert "goes on in the background" in lines[-1]
+    assert "runs in the background" in lines[-1]
+
+
+def test_on_a_small_machine_the_compile_starts_after_the_solve(tmp_path, monkeypatch):
+    compiler = tmp_path / "slow-cc"
+    compiler.write_text('#!/bin/sh\nsleep 30\nwhile [ "$1" != "-o" ]; do shift; done\n: > "$2"\n')
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
+    monkeypatch.setenv("FREEFLOAT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
+    monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 10**6)
+    lines: list[str] = []
+    run = run_config(load_config(EXAMPLES / "seed_two_link.toml"), progress=lines.append)
+    assert run.result.status is ff.Status.SOLVED
+    assert run.wall_time < 25
+    assert {row.derivative_code for row in run.result.history} == {"vm"}
+    assert any("after this solve" in line for line in lines)
+    assert "runs in the background" in lines[-1]

@@ -86,7 +86,15 @@ def test_jit_without_a_compiler_names_the_option(tmp_path, monkeypatch):
     assert "derivatives: jit" in message and "C compiler" in message and "jit=False" in message
 
 
-def test_failed_compile_raises_for_true_and_falls_back_for_auto(tmp_path, monkeypatch):
+@pytest.fixture
+def beside_the_solve(monkeypatch):
+    """jit="auto" compiles beside the solve, as on a machine with enough cores."""
+    monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 1)
+
+
+def test_failed_compile_raises_for_true_and_falls_back_for_auto(
+    tmp_path, monkeypatch, beside_the_solve
+):
     monkeypatch.setenv("CC", "false")  # a "compiler" that always fails
     with pytest.raises(ff.SolverError, match="the generated C code to compile"):
         transcribe(
@@ -234,7 +242,9 @@ def test_a_background_compile_returns_at_once_and_outlives_its_process(tmp_path)
 
 
 @needs_compiler
-def test_auto_solves_in_the_virtual_machine_until_the_compile_is_ready(tmp_path, monkeypatch):
+def test_auto_solves_in_the_virtual_machine_until_the_compile_is_ready(
+    tmp_path, monkeypatch, beside_the_solve
+):
     """jit="auto" starts in the VM, switches to compiled code at the first mesh after the
     compile, and the mesh history says which code each mesh used; the answer is the same."""
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
@@ -250,6 +260,38 @@ def test_auto_solves_in_the_virtual_machine_until_the_compile_is_ready(tmp_path,
     result = ff.solve(problem, ff.Mesh.uniform(2, 3), derivatives=options)
     assert {row.derivative_code for row in result.history} == {"compiled"}
     assert all(row.as_dict()["derivative_code"] == "compiled" for row in result.history)
+
+
+@needs_compiler
+def test_on_a_small_machine_auto_compiles_after_the_solve(tmp_path, monkeypatch):
+    """With fewer cores than CONCURRENT_COMPILE_CORES nothing compiles while the solve runs
+    (it would slow it); the compile starts when the solve ends and the next solve uses it."""
+    monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 10**6)
+    monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
+    problem = problems.get("garg").build()
+    options = ff.Derivatives(jit="auto", cache_dir=tmp_path)
+    started = []
+    original = jit.start_compile
+    monkeypatch.setattr(
+        jit, "start_compile", lambda *a, **k: started.append(1) or original(*a, **k)
+    )
+
+    def during(row):  # every mesh of the first solve: no compile started yet
+        assert not started and node_derivatives.compiling(problem.phases[0], options) is None
+
+    first = ff.solve(
+        problem,
+        ff.Mesh.uniform(2, 3),
+        refiner="ph-adaptive",
+        derivatives=options,
+        callback=during,
+    )
+    assert {row.derivative_code for row in first.history} == {"vm"}
+    assert started == [1]  # started once, when the solve ended
+    _wait_for_background(problem, options)
+    second = ff.solve(problem, ff.Mesh.uniform(2, 3), derivatives=options)
+    assert {row.derivative_code for row in second.history} == {"compiled"}
+    assert abs(second.objective - first.history[0].objective) < 1e-9 * (1 + abs(second.objective))
 
 
 @needs_compiler

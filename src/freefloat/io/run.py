@@ -19,7 +19,13 @@ from freefloat.models import FreeFloatingRobot
 from freefloat.ocp import Problem
 from freefloat.planning import CostTerms, PointToPoint
 from freefloat.planning.size import estimate_cost
-from freefloat.transcription.derivatives import compiles, compiling, node_functions
+from freefloat.transcription.derivatives import (
+    compiles,
+    compiling,
+    defers_compile,
+    node_functions,
+    usable_cores,
+)
 from freefloat.verify import Simulation, simulate
 
 
@@ -110,7 +116,7 @@ def run_config(
         job = compiling(problem.phases[0], setup.derivatives)
         if job is not None:
             progress(
-                f"the compile to C goes on in the background ({job.elapsed():.0f} s so far) and "
+                f"the compile to C runs in the background ({job.elapsed():.0f} s so far) and "
                 "fills the cache: the next run of this robot and cost starts compiled"
             )
     simulation = costs = None
@@ -166,6 +172,13 @@ def _announce_builds(
                 f"compiling the node derivatives to C ({size:,} instructions, once per robot "
                 "and cost, then cached) before solving: minutes and GBs of memory for a large "
                 'robot; [method] jit = "auto" solves meanwhile, jit = false skips it'
+            )
+        elif defers_compile():
+            say(
+                f"solving in CasADi's virtual machine; the node derivatives ({size:,} "
+                "instructions) compile to C in the background after this solve, once per robot "
+                f"and cost, then cached (with {usable_cores()} cores, a compile beside the solve "
+                "would slow it)"
             )
         else:
             say(

@@ -57,6 +57,28 @@ repaid: the seed two-link arm's node Functions have 13k instructions and a whole
 takes 0.2 s; the 7-joint satellite arm's have 356k (compile about 45 s, then each node
 derivative evaluation 4-14x faster; see ``benchmarks/derivatives.py``)."""
 
+CONCURRENT_COMPILE_CORES = 4
+"""``jit="auto"`` compiles beside the solve only where the process may use this many cores.
+
+On fewer it puts the compile off until the solve ends (:func:`start_deferred_compiles`), so the
+first solve runs at the virtual machine's speed and the next one starts compiled. Measured on 2
+cores (``benchmarks/results/spatial.md``): with the compiler beside it, even at ``nice 19`` and
+with one BLAS thread, the UR5 reach's first solve took 46 s against 27 s in the virtual machine
+alone, and the 7-DOF reach's 105 s against 71 s."""
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the OS says, else the CPU count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def defers_compile() -> bool:
+    """Whether ``jit="auto"`` waits for the end of the solve to compile (a small machine)."""
+    return usable_cores() < CONCURRENT_COMPILE_CORES
+
 
 @dataclass(frozen=True)
 class Derivatives:
@@ -229,6 +251,8 @@ def node_functions(phase: Phase) -> NodeFunctions:
 _COMPILED: weakref.WeakKeyDictionary[Phase, dict[tuple, NodeFunctions]] = (
     weakref.WeakKeyDictionary()
 )
+# Compiles put off until the solve ends, on a machine with few cores (defers_compile()).
+_DEFERRED: dict[tuple[Phase, tuple], tuple[list[ca.Function], Derivatives]] = {}
 _PENDING: weakref.WeakKeyDictionary[Phase, dict[tuple, _jit.PendingCompile | None]] = (
     weakref.WeakKeyDictionary()
 )
@@ -279,6 +303,9 @@ def _in_the_background(
         size = sum(f.n_instructions() for f in triple)
         if size < JIT_AUTO_INSTRUCTIONS and not cached:
             return functions
+        if not cached and defers_compile():
+            _DEFERRED[(phase, key)] = (triple, options)
+            return functions
         try:
             pending[key] = _jit.start_compile(
                 triple, flags=options.flags, directory=options.cache_dir
@@ -297,6 +324,27 @@ def _in_the_background(
         functions, jacobian=jacobian, gradient=gradient, hessian=hessian, code=COMPILED_CODE
     )
     return compiled[key]
+
+
+def start_deferred_compiles() -> None:
+    """Start the compiles ``jit="auto"`` put off while a solve ran (see
+    :data:`CONCURRENT_COMPILE_CORES`); they run on after the process ends and fill the cache."""
+    while _DEFERRED:
+        (phase, key), (triple, options) = _DEFERRED.popitem()
+        pending = _PENDING.setdefault(phase, {})
+        if key in pending:
+            continue
+        try:
+            pending[key] = _jit.start_compile(
+                triple, flags=options.flags, directory=options.cache_dir
+            )
+        except SolverError as error:
+            pending[key] = None
+            warnings.warn(
+                f"jit='auto': the compile after the solve did not start; {error}",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
 
 def _fall_back(
