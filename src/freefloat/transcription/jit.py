@@ -18,6 +18,7 @@ import os
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Iterator, Sequence
@@ -238,11 +239,19 @@ def _start_job(
             return _Job(function, target, log)
         work = Path(tempfile.mkdtemp(prefix=f".build-{target.stem}-", dir=target.parent))
         name = function.name()
-        generator = ca.CodeGenerator(f"{name}.c")
-        generator.add(function)
-        generator.generate(str(work) + os.sep)
-        partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         nice = ["nice", "-n", "19"] if background and shutil.which("nice") else []
+        if background:
+            # C generation takes seconds to tens of seconds for a spatial arm's Hessian: in the
+            # background process too, from the serialized Function (Function.save is fast).
+            function.save(str(work / f"{name}.casadi"))
+            generate = shlex.join([*nice, sys.executable, "-c", _GENERATE, str(work), name])
+            generate += " && "
+        else:
+            generator = ca.CodeGenerator(f"{name}.c")
+            generator.add(function)
+            generator.generate(str(work) + os.sep)
+            generate = ""
+        partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         compile_command = [
             *nice,
             compiler,
@@ -254,7 +263,7 @@ def _start_job(
             str(partial),
         ]
         script = (
-            f"{shlex.join(compile_command)} 2> {shlex.quote(str(log))} "
+            f"{{ {generate}{shlex.join(compile_command)}; }} 2> {shlex.quote(str(log))} "
             f"&& mv -f {shlex.quote(str(partial))} {shlex.quote(str(target))}; "
             f"status=$?; rm -rf {shlex.quote(str(work))} {shlex.quote(str(partial))}; exit $status"
         )
@@ -271,6 +280,14 @@ def _start_job(
     _RUNNING.append(process)
     return _Job(function, target, log, process)
 
+
+_GENERATE = (
+    "import os, sys; import casadi as ca; work, name = sys.argv[1], sys.argv[2]; "
+    "g = ca.CodeGenerator(name + '.c'); "
+    "g.add(ca.Function.load(os.path.join(work, name + '.casadi'))); "
+    "g.generate(work + os.sep)"
+)
+"""The background process's C generation: ``python -c _GENERATE WORK NAME``."""
 
 _RUNNING: list[subprocess.Popen] = []
 """Every compile this process started: kept referenced so that one still running when its
