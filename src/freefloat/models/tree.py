@@ -109,13 +109,16 @@ class Body:
     name : str
         Unique name (bodies and frames share one namespace).
     mass : float
-        Mass, kg; must be positive.
+        Mass, kg; zero or positive. A massless body is allowed as long as the whole tree is not
+        degenerate (see :class:`KinematicTree`): a link between two joints of a hip or a wrist.
     com : array_like, shape (3,)
         Centre of mass in the body frame, m.
     inertia : array_like, shape (3, 3)
         Rotational inertia about the centre of mass, in body-frame axes, kg m^2. Must be symmetric
-        (tolerance 1e-9 relative) and positive definite. The triangle inequality of physical
-        inertias is not enforced.
+        (tolerance 1e-9 relative) and positive semi-definite: a point mass (zero inertia) or a
+        thin rod is a valid body. Eigenvalues down to ``-1e-9`` times the largest one (or times
+        ``mass * 1e-6 m^2``, if larger) count as rounding and are kept as given. The triangle
+        inequality of physical inertias is not enforced.
     """
 
     name: str
@@ -131,13 +134,13 @@ class Body:
             mass = float(self.mass)
         except (TypeError, ValueError):
             mass = float("nan")
-        if not np.isfinite(mass) or mass <= 0.0:
+        if not np.isfinite(mass) or mass < 0.0:
             raise ModelError(
                 describe(
                     f"{where} mass",
-                    "a positive finite mass in kg",
+                    "a finite mass >= 0 in kg",
                     self.mass,
-                    "give every rigid body a positive mass (attach massless points as a Frame).",
+                    "check the sign and units (kg).",
                 )
             )
         com = _frozen_array(self.com, (3,), f"{where} com")
@@ -148,18 +151,33 @@ class Body:
                 describe(f"{where} inertia", "a symmetric 3x3 matrix", inertia.tolist())
             )
         eigenvalues = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-        if eigenvalues.min() <= 0.0:
+        if eigenvalues.min() < -inertia_tolerance(mass, eigenvalues):
             raise ModelError(
                 describe(
                     f"{where} inertia",
-                    "a positive-definite rotational inertia about the centre of mass (kg m^2)",
+                    "a positive semi-definite rotational inertia about the centre of mass (kg m^2)",
                     f"{inertia.tolist()} with eigenvalues {eigenvalues.tolist()}",
-                    "check the units and signs; give thin parts a small positive moment.",
+                    "check the units and signs (ixx, iyy, izz >= 0; the products of inertia "
+                    "must not outweigh them).",
                 )
             )
         object.__setattr__(self, "mass", mass)
         object.__setattr__(self, "com", com)
         object.__setattr__(self, "inertia", inertia)
+
+
+INERTIA_RTOL = 1e-9
+"""Relative rounding allowed below zero in an inertia's eigenvalues (see :class:`Body`)."""
+
+
+def inertia_tolerance(mass: float, eigenvalues: np.ndarray) -> float:
+    """How far below zero an eigenvalue of a rotational inertia may lie as rounding, kg m^2.
+
+    ``1e-9`` times the largest eigenvalue, or times ``mass * (1 mm)^2`` when that is larger: a
+    point mass written as ``ixx = ... = 0`` with a product of inertia of ``1e-35`` is a point
+    mass, while ``-0.02`` next to ``0.1`` is a wrong inertia.
+    """
+    return INERTIA_RTOL * max(float(np.max(eigenvalues)), mass * 1e-6, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -243,6 +261,13 @@ class Frame:
 @dataclass(frozen=True, eq=False)
 class KinematicTree:
     """Bodies connected by joints into a tree rooted at the free-floating base.
+
+    The tree must not be degenerate: every motion of the base and of the joints must move some
+    mass or inertia, so that the floating-base mass matrix is positive definite (checked at one
+    generic configuration; isolated singular configurations are the robot's own). A massless
+    body is fine inside a chain (the links between the three joints of a hip) but not as a leaf,
+    and a base without mass is fine when what is attached to it makes up for it. Otherwise
+    :class:`ModelError` names the joint and its body, or the base.
 
     Parameters
     ----------
@@ -353,6 +378,7 @@ class KinematicTree:
                         f"known bodies: {[b.name for b in bodies]}.",
                     )
                 )
+        _check_not_degenerate(bodies, joints, parent_body, child_body, base)
         object.__setattr__(self, "bodies", bodies)
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "frames", frames)
@@ -396,12 +422,17 @@ class KinematicTree:
         for frame in self.frames:
             if frame.name == name:
                 return self.body_index(frame.body), frame.placement
+        from freefloat._core.checks import did_you_mean
+
+        known = list(self.frame_names())
+        hint = did_you_mean(name, known) if isinstance(name, str) else ""  # " Did you mean 'x'?"
+        fix = "add a Frame for points that are not body origins."
         raise ModelError(
             describe(
                 "frame",
-                f"the name of a body or frame, one of {list(self.frame_names())}",
+                f"the name of a body or frame, one of {known}",
                 repr(name),
-                "add a Frame for points that are not body origins.",
+                f"{hint.strip()} Otherwise, {fix}" if hint else fix,
             )
         )
 
@@ -451,3 +482,128 @@ def _check_acyclic(
                         "closed kinematic loops are not supported; remove one joint of the loop.",
                     )
                 )
+
+
+# A pivot of the articulated-body algorithm below this fraction of the rigid subtree's inertia
+# about the same joint motion (the largest the pivot can be), or a base whose scaled articulated
+# inertia has an eigenvalue below it, is zero up to rounding: the robot's mass matrix is singular.
+_DEGENERATE_RTOL = 1e-9
+
+
+def _check_not_degenerate(
+    bodies: tuple[Body, ...],
+    joints: tuple[Joint, ...],
+    parent_body: list[int],
+    child_body: list[int],
+    base: int,
+) -> None:
+    """Refuse a tree whose floating-base mass matrix is singular, naming the joint or the base.
+
+    The articulated-body algorithm factorises the mass matrix: it is positive definite exactly
+    when every pivot ``s^T I^A s`` (the articulated inertia of a joint's subtree about its
+    motion) is positive and so is the base's articulated inertia. The free-floating dynamics
+    divide by both (``models/dynamics.py``), and Pinocchio's ABA returns NaN where they vanish.
+    They are evaluated in numpy at one fixed, generic configuration: a tree singular there is
+    singular everywhere but on a set of measure zero.
+    """
+    n = len(joints)
+    rng = np.random.default_rng(20240917)
+    q = rng.uniform(-1.0, 1.0, n)
+    rotation = [np.eye(3)] * len(bodies)
+    position = [np.zeros(3)] * len(bodies)
+    subspace = []
+    for j, joint in enumerate(joints):
+        p, c = parent_body[j], child_body[j]
+        r_joint = rotation[p] @ joint.placement.rotation
+        p_joint = position[p] + rotation[p] @ joint.placement.translation
+        axis = r_joint @ joint.axis
+        if joint.kind == "revolute":
+            rotation[c], position[c] = r_joint @ _rodrigues(joint.axis, q[j]), p_joint
+            subspace.append(np.concatenate([np.cross(p_joint, axis), axis]))
+        else:
+            rotation[c], position[c] = r_joint, p_joint + axis * q[j]
+            subspace.append(np.concatenate([axis, np.zeros(3)]))
+    with np.errstate(all="ignore"):
+        inertia = [
+            _spatial_inertia(b.mass, position[i] + rotation[i] @ b.com, rotation[i], b.inertia)
+            for i, b in enumerate(bodies)
+        ]
+        articulated = list(inertia)
+        rigid = list(inertia)
+        for j in reversed(range(n)):
+            p, c, s = parent_body[j], child_body[j], subspace[j]
+            u = articulated[c] @ s
+            # The articulated pivot is at most the rigid subtree's inertia about the same motion,
+            # s^T I_rigid s. Both are invariant under the change of frame, so neither grows with
+            # the joint's distance from the base origin (a |s|^2 max|I_ij| bound does: it
+            # refused a 1000-link chain of 3 kg links at the 969th joint).
+            pivot, bound = float(s @ u), float(s @ rigid[c] @ s)
+            if not (np.isfinite(pivot) and np.isfinite(bound)):
+                return  # overflowing inputs: nothing to judge (the solve reports them)
+            if pivot <= _DEGENERATE_RTOL * bound or bound <= 0.0:
+                _refuse_joint(joints[j], bodies[c], float(rigid[c][0, 0]))
+            articulated[p] = articulated[p] + articulated[c] - np.outer(u, u) / pivot
+            rigid[p] = rigid[p] + rigid[c]
+        matrix = articulated[base]
+        diagonal = np.diag(matrix)
+        if not np.all(np.isfinite(matrix)):
+            return
+    if np.any(diagonal <= 0.0):
+        weakest = np.eye(6)[int(np.argmin(diagonal))]
+    else:
+        scale = 1.0 / np.sqrt(diagonal)
+        values, vectors = np.linalg.eigh(scale[:, None] * matrix * scale[None, :])
+        if values[0] > _DEGENERATE_RTOL:
+            return
+        weakest = scale * vectors[:, 0]
+        weakest = weakest / np.abs(weakest).max()
+    _refuse_base(bodies[base], weakest)
+
+
+def _refuse_joint(joint: Joint, child: Body, moved_mass: float) -> None:
+    what = "have no mass" if moved_mass <= 0.0 else "do not resist its motion"
+    raise ModelError(
+        describe(
+            f"joint '{joint.name}'",
+            f"a {joint.kind} joint that moves some mass or inertia",
+            f"none: body '{child.name}' and the bodies beyond it {what}, so the mass matrix is "
+            "singular",
+            f"give body '{child.name}' mass and inertia (for a URDF link, an <inertial> "
+            f"element), or make joint '{joint.name}' fixed.",
+        )
+    )
+
+
+def _refuse_base(base: Body, motion: np.ndarray) -> None:
+    shown = np.array2string(np.round(motion, 3) + 0.0, separator=", ")
+    raise ModelError(
+        describe(
+            f"body '{base.name}' (the free-floating base)",
+            "a base that, with the bodies attached to it, resists every motion (mass, and "
+            "inertia about every axis)",
+            f"no inertia against the base motion [v; w] = {shown} (base frame, up to scale): "
+            "the mass matrix is singular",
+            f"give body '{base.name}' its mass and inertia, or mount the robot on a heavier "
+            "base such as a satellite bus (freefloat.robots.mount, or [robot.bus] in a config).",
+        )
+    )
+
+
+def _rodrigues(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = _skew(axis)
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _spatial_inertia(
+    mass: float, com: np.ndarray, rotation: np.ndarray, central: np.ndarray
+) -> np.ndarray:
+    """6x6 inertia about the base origin, base axes, for twists ``[v; w]`` (as in momentum.py)."""
+    cx = _skew(com)
+    rotational = rotation @ central @ rotation.T + mass * (
+        com @ com * np.eye(3) - np.outer(com, com)
+    )
+    return np.block([[mass * np.eye(3), -mass * cx], [mass * cx, rotational]])
