@@ -23,13 +23,16 @@ def build(joints, bodies=None, frames=(), planar=False):
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        (lambda: Body("link", 0.0), r"body 'link' mass: expected a positive"),
-        (lambda: Body("link", -1.0), r"body 'link' mass"),
+        (lambda: Body("link", -1.0), r"body 'link' mass: expected a finite mass >= 0"),
+        (lambda: Body("link", np.inf), r"body 'link' mass"),
         (
             lambda: Body("link", 1.0, inertia=np.diag([1.0, 1.0, -0.1])),
-            r"body 'link' inertia: expected a positive-definite",
+            r"body 'link' inertia: expected a positive semi-definite",
         ),
-        (lambda: Body("link", 1.0, inertia=np.diag([1.0, 1.0, 0.0])), r"body 'link' inertia"),
+        (
+            lambda: Body("link", 0.0, inertia=np.diag([1e-30, 0.0, -1e-30])),
+            r"body 'link' inertia: expected a positive semi-definite",
+        ),
         (
             lambda: Body("link", 1.0, inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
             r"body 'link' inertia: expected a symmetric",
@@ -159,3 +162,36 @@ def test_quaternion_derivative_is_for_spatial_bases(seed):
     with pytest.raises(ModelError, match=r"quaternion_derivative.*attitude_derivative"):
         _ = seed.functions.quaternion_derivative
     np.testing.assert_array_equal(seed.attitude_derivative([0.3], [2.0]), [2.0])
+
+
+def test_point_masses_rods_and_massless_bodies_are_bodies():
+    # Physical limits of a rigid body: positive semi-definite, and rounding below zero is kept.
+    assert Body("imu", 0.05, inertia=np.zeros((3, 3))).mass == 0.05
+    assert Body("rod", 1.0, inertia=np.diag([1.0, 1.0, 0.0])).inertia[2, 2] == 0.0
+    assert Body("hip", 0.0, inertia=np.zeros((3, 3))).mass == 0.0
+    rounded = np.diag([3e-6, 1e-22, -2e-22])
+    np.testing.assert_array_equal(Body("base", 1.0, inertia=rounded).inertia, rounded)
+
+
+def test_degenerate_trees_name_the_joint_or_the_base():
+    massless = Body("tip", 0.0, inertia=np.zeros((3, 3)))
+    with pytest.raises(ModelError, match=r"joint 'wrist': .*body 'tip' and the bodies beyond it "):
+        build(
+            [Joint("elbow", "revolute", "base", "arm"), Joint("wrist", "revolute", "arm", "tip")],
+            bodies=[body("base"), body("arm"), massless],
+        )
+    # a point mass on the axis of its joint: mass, but nothing the joint moves
+    on_axis = Body("tip", 1.0, inertia=np.zeros((3, 3)))
+    with pytest.raises(ModelError, match=r"joint 'wrist': .*do not resist its motion"):
+        build([Joint("wrist", "revolute", "base", "tip")], bodies=[body("base"), on_axis])
+    # the same massless body between two joints is fine: the hip of a leg
+    build(
+        [
+            Joint("yaw", "revolute", "base", "hip"),
+            Joint("pitch", "revolute", "hip", "leg", axis=[0, 1, 0]),
+        ],
+        bodies=[body("base"), Body("hip", 0.0, inertia=np.zeros((3, 3))), body("leg")],
+    )
+    base = Body("base", 0.0, inertia=np.zeros((3, 3)))
+    with pytest.raises(ModelError, match=r"body 'base' \(the free-floating base\): .*singular"):
+        build([Joint("j", "revolute", "base", "arm")], bodies=[base, body("arm")])

@@ -56,8 +56,37 @@ def build_robot(config: Config) -> FreeFloatingRobot:
                     f"Expected one of {list(robots.names())} (see `freefloat robots`)."
                 )
             return robots.get(spec["library"])
+        mimic = spec.get("mimic", "refuse")
+        if "bus" in spec:
+            bus = spec["bus"]
+            arms = spec.get("arms") or [
+                {
+                    "urdf": spec["urdf"],
+                    "mount_position": spec.get("mount_position", [0.0, 0.0, 0.0]),
+                    "mount_rpy": spec.get("mount_rpy", [0.0, 0.0, 0.0]),
+                }
+            ]
+            return robots.mount(
+                robots.Bus(
+                    bus["mass"],
+                    tuple(bus["size"]),
+                    inertia=bus.get("inertia"),
+                    com=tuple(bus.get("com", (0.0, 0.0, 0.0))),
+                    name=bus.get("name", "bus"),
+                ),
+                [
+                    robots.Arm(
+                        arm["urdf"],
+                        position=tuple(arm.get("mount_position", (0.0, 0.0, 0.0))),
+                        rpy=tuple(arm.get("mount_rpy", (0.0, 0.0, 0.0))),
+                        prefix=arm.get("prefix", ""),
+                        mimic=mimic,
+                    )
+                    for arm in arms
+                ],
+            )
         if "urdf" in spec:
-            return robots.from_urdf(spec["urdf"])
+            return robots.from_urdf(spec["urdf"], mimic=mimic)
         planar = spec["planar"]
         return planar_chain(
             planar["masses"], planar["inertias"], planar["a"], planar["b"], name=planar["name"]

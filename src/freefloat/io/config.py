@@ -7,6 +7,10 @@ keys are errors with a "did you mean". Numbers may be written as small arithmeti
 Layout of a config file (every section but ``[robot]`` and ``[task]`` is optional)::
 
     [robot]            library = "seed_two_link" | urdf = "arm.urdf" | [robot.planar] table
+                       | [[robot.arms]] tables; mimic ("refuse" | "independent") for URDFs;
+                       with [robot.bus]: mount_position, mount_rpy (of the urdf arm)
+    [robot.bus]        mass, size, inertia, com, name      (the satellite bus the arms are on)
+    [[robot.arms]]     urdf, mount_position, mount_rpy, prefix   (one table per arm)
     [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
                        base_attitude0, base_attitude_final, max_base_rotation, max_joints,
                        guess ("linear" | "min-jerk", default "linear")
@@ -49,7 +53,11 @@ METHODS: dict[str, dict[str, str]] = {
 :func:`freefloat.get_method` (:data:`freefloat.refinement.METHODS`)."""
 
 _SECTIONS = ("robot", "task", "method", "ipopt", "output")
-_ROBOT_KEYS = ("library", "urdf", "planar")
+_ROBOT_KEYS = ("library", "urdf", "planar", "arms", "bus", "mimic", "mount_position", "mount_rpy")
+_ROBOT_SOURCES = ("library", "urdf", "planar", "arms")
+_BUS_KEYS = ("mass", "size", "inertia", "com", "name")
+_ARM_KEYS = ("urdf", "mount_position", "mount_rpy", "prefix")
+_MIMIC = ("refuse", "independent")
 _PLANAR_KEYS = ("masses", "inertias", "a", "b", "name")
 _TASK_KEYS = (
     "type",
@@ -136,7 +144,10 @@ class Config:
     path : Path
         The file it was read from (relative paths inside it are relative to its folder).
     robot : dict
-        ``{"library": name}``, ``{"urdf": path}`` or ``{"planar": {...}}``.
+        ``{"library": name}``, ``{"urdf": path}``, ``{"planar": {...}}``, or arms on a bus:
+        ``{"urdf": path, "bus": {...}, "mount_position": [...], "mount_rpy": [...]}`` or
+        ``{"arms": [{"urdf", "mount_position", "mount_rpy", "prefix"}, ...], "bus": {...}}``
+        (paths absolute); ``"mimic"`` when given.
     task : dict
         Task keys with numbers evaluated; ``weights`` and ``end_effector`` as dicts.
     method : MethodConfig
@@ -461,25 +472,33 @@ class _Reader:
 
     def robot(self, table: dict[str, Any]) -> dict[str, Any]:
         self.keys(table, _ROBOT_KEYS, "robot.")
-        given = [k for k in _ROBOT_KEYS if k in table]
+        given = [k for k in _ROBOT_SOURCES if k in table]
         if len(given) != 1:
             raise self.fail(
                 "robot",
-                "exactly one of library, urdf or [robot.planar]",
+                "exactly one of library, urdf or [robot.planar] (or [[robot.arms]] with "
+                "[robot.bus])",
                 f"<{', '.join(given) or 'none'}>",
                 'e.g. library = "seed_two_link" (see `freefloat robots`).',
             )
         kind = given[0]
+        self._robot_extras(table, kind)
         if kind == "library":
             return {"library": self._library(table["library"])}
-        if kind == "urdf":
-            urdf = Path(self.string(table["urdf"], "robot.urdf"))
-            if not urdf.is_absolute():
-                # Absolute, so that summary.json records a path that works from anywhere
-                # (``freefloat verify`` falls back to it: the config copied into a results
-                # directory no longer sits next to the URDF).
-                urdf = (Path(self.file).parent / urdf).absolute()
-            return {"urdf": str(urdf)}
+        if kind in ("urdf", "arms"):
+            spec: dict[str, Any] = {}
+            if kind == "urdf":
+                spec["urdf"] = self._urdf(table["urdf"], "robot.urdf")
+            if "mimic" in table:
+                spec["mimic"] = self.string(table["mimic"], "robot.mimic", _MIMIC)
+            if "bus" in table:
+                spec["bus"] = self._bus(self.table(table, "bus", prefix="robot."))
+                if kind == "urdf":
+                    spec["mount_position"] = self._triple(table, "mount_position", "robot.")
+                    spec["mount_rpy"] = self._triple(table, "mount_rpy", "robot.")
+            if kind == "arms":
+                spec["arms"] = self._arms(table["arms"])
+            return spec
         planar = self.table(table, "planar", prefix="robot.")
         self.keys(planar, _PLANAR_KEYS, "robot.planar.")
         out: dict[str, Any] = {}
@@ -494,6 +513,126 @@ class _Reader:
             out[key] = self.vector(planar[key], f"robot.planar.{key}")
         out["name"] = self.string(planar.get("name", "planar_robot"), "robot.planar.name")
         return {"planar": out}
+
+    def _robot_extras(self, table: dict[str, Any], kind: str) -> None:
+        """The keys of ``[robot]`` that go with some robot sources only."""
+        if kind == "arms" and "bus" not in table:
+            raise self.fail(
+                "robot.bus",
+                "a [robot.bus] table: the bus the [[robot.arms]] are mounted on",
+                "<missing>",
+                "add [robot.bus] with mass and size, e.g. mass = 500 and size = [1.2, 1.2, 1.5].",
+            )
+        rules = (
+            ("bus", ("urdf", "arms"), "with urdf = ... or [[robot.arms]]"),
+            ("mimic", ("urdf", "arms"), "with urdf = ... or [[robot.arms]]"),
+            ("mount_position", ("urdf",), "with urdf = ... and [robot.bus]"),
+            ("mount_rpy", ("urdf",), "with urdf = ... and [robot.bus]"),
+        )
+        for key, kinds, where in rules:
+            if key in table and (
+                kind not in kinds or (key.startswith("mount") and "bus" not in table)
+            ):
+                fix = (
+                    "give each arm its own mount_position in [[robot.arms]]."
+                    if kind == "arms"
+                    else f"remove it, or mount a URDF arm on a bus ({where})."
+                )
+                raise self.fail(
+                    f"robot.{key}",
+                    f"{key} only {where}",
+                    f"<robot given by {kind}{' without [robot.bus]' if kind == 'urdf' else ''}>",
+                    fix,
+                )
+
+    def _urdf(self, value: Any, key: str) -> str:
+        urdf = Path(self.string(value, key))
+        if not urdf.is_absolute():
+            # Absolute, so that summary.json records a path that works from anywhere
+            # (``freefloat verify`` falls back to it: the config copied into a results
+            # directory no longer sits next to the URDF).
+            urdf = (Path(self.file).parent / urdf).absolute()
+        return str(urdf)
+
+    def _triple(self, table: dict[str, Any], key: str, prefix: str, default=(0.0, 0.0, 0.0)):
+        """Three finite numbers (a position or rpy angles), or the default."""
+        if key not in table:
+            return list(default)
+        value = table[key]
+        if not isinstance(value, list) or len(value) != 3:
+            raise self.fail(prefix + key, "a list of three numbers", value, "e.g. [0.4, 0, 0.75].")
+        return self.vector(value, prefix + key)
+
+    def _bus(self, bus: dict[str, Any]) -> dict[str, Any]:
+        self.keys(bus, _BUS_KEYS, "robot.bus.")
+        for key in ("mass", "size"):
+            if key not in bus:
+                raise self.fail(
+                    f"robot.bus.{key}",
+                    "the bus mass (kg)" if key == "mass" else "the bus size [x, y, z] (m)",
+                    "<missing>",
+                    "e.g. mass = 500" if key == "mass" else "e.g. size = [1.2, 1.2, 1.5].",
+                )
+        out: dict[str, Any] = {"mass": self.positive(bus["mass"], "robot.bus.mass", finite=True)}
+        size = self._triple(bus, "size", "robot.bus.")
+        for i, extent in enumerate(size):
+            if not extent > 0:
+                raise self.fail(
+                    f"robot.bus.size[{i}]", "a positive extent (m)", bus["size"][i], "e.g. 1.2."
+                )
+        out["size"] = size
+        if "inertia" in bus:
+            out["inertia"] = self._inertia(bus["inertia"])
+        out["com"] = self._triple(bus, "com", "robot.bus.")
+        out["name"] = self.string(bus.get("name", "bus"), "robot.bus.name")
+        if not out["name"]:
+            raise self.fail("robot.bus.name", "a non-empty name", "", 'e.g. "bus".')
+        return out
+
+    def _inertia(self, value: Any) -> list[Any]:
+        """``[ixx, iyy, izz]`` (principal moments) or three rows of three numbers, kg m^2."""
+        key = "robot.bus.inertia"
+        if isinstance(value, list) and len(value) == 3 and all(isinstance(r, list) for r in value):
+            for i, row in enumerate(value):
+                if len(row) != 3:
+                    raise self.fail(
+                        f"{key}[{i}]", "a row of three numbers", row, "e.g. [150, 0, 0]."
+                    )
+            return [self.vector(row, f"{key}[{i}]") for i, row in enumerate(value)]
+        if isinstance(value, list) and len(value) == 3:
+            return self.vector(value, key)
+        raise self.fail(
+            key,
+            "[ixx, iyy, izz] (principal moments about the CoM, kg m^2) or a 3x3 matrix",
+            value,
+            "e.g. inertia = [150, 150, 120], or leave it out for a homogeneous box.",
+        )
+
+    def _arms(self, value: Any) -> list[dict[str, Any]]:
+        if not isinstance(value, list) or not value or not all(isinstance(a, dict) for a in value):
+            raise self.fail(
+                "robot.arms",
+                "one or more [[robot.arms]] tables",
+                value,
+                'write each arm as [[robot.arms]] with urdf = "arm.urdf" and mount_position.',
+            )
+        arms = []
+        for i, arm in enumerate(value):
+            prefix = f"robot.arms[{i}]."
+            self.keys(arm, _ARM_KEYS, prefix)
+            if "urdf" not in arm:
+                raise self.fail(
+                    prefix + "urdf", "the arm's URDF file", "<missing>", 'e.g. urdf = "arm.urdf".'
+                )
+            arms.append(
+                {
+                    "urdf": self._urdf(arm["urdf"], prefix + "urdf"),
+                    "mount_position": self._triple(arm, "mount_position", prefix),
+                    "mount_rpy": self._triple(arm, "mount_rpy", prefix),
+                    "prefix": self.string(arm.get("prefix", ""), prefix + "prefix"),
+                }
+            )
+        return arms
 
     def _library(self, value: Any) -> str:
         """A library robot's name, checked here so that a sweep refuses it before any case runs

@@ -8,7 +8,8 @@
 ['dual_arm_satellite', 'satellite_iiwa14', 'seed_two_link', 'seed_two_link_rods']
 
 Every library robot is also shipped as a URDF file: ``robots.urdf_path(name)`` and
-``robots.from_urdf(robots.urdf_path(name))`` gives the same robot.
+``robots.from_urdf(robots.urdf_path(name))`` gives the same robot. Arms described by URDF files
+are mounted on a satellite bus with ``robots.mount(robots.Bus(...), [robots.Arm(...), ...])``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from freefloat._core.errors import ModelError, describe
 from freefloat.models.robot import FreeFloatingRobot
+from freefloat.robots.bus import Arm, Bus, mount
 from freefloat.robots.library import (
     LIBRARY,
     dual_arm_satellite,
@@ -24,7 +26,7 @@ from freefloat.robots.library import (
     seed_two_link,
     seed_two_link_rods,
 )
-from freefloat.robots.urdf import from_urdf, from_urdf_string, to_urdf
+from freefloat.robots.urdf import UrdfParts, from_urdf, from_urdf_string, to_urdf, urdf_parts
 
 DATA = Path(__file__).parent / "data"
 
@@ -50,14 +52,19 @@ def urdf_path(name: str) -> Path:
 
 __all__ = [
     "DATA",
+    "Arm",
+    "Bus",
+    "UrdfParts",
     "dual_arm_satellite",
     "from_urdf",
     "from_urdf_string",
     "get",
+    "mount",
     "names",
     "satellite_iiwa14",
     "seed_two_link",
     "seed_two_link_rods",
     "to_urdf",
+    "urdf_parts",
     "urdf_path",
 ]

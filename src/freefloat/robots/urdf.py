@@ -6,15 +6,29 @@ files (XXE) or expand entities without bound ("billion laughs"), and a URDF neve
 Parsing ourselves (rather than through Pinocchio) keeps Pinocchio optional and lets every error
 name the link or joint at fault.
 
-What is supported: ``revolute``, ``continuous`` (as revolute) and ``prismatic`` joints; ``fixed``
-joints are merged: the child link's inertia is added to its parent body and the link becomes a
-:class:`~freefloat.models.Frame`. Links attached by a fixed joint may omit ``<inertial>``; every
-other link must have one. ``floating`` and ``planar`` joints inside the tree are errors, as are
-closed loops (a link that is the child of two joints). Limits, dynamics, visual and collision
-elements are ignored.
+What is supported, with the physics of Pinocchio's URDF parser (``pinocchio.buildModelFromUrdf``
+with a free-flyer root joint): ``revolute``, ``continuous`` (as revolute) and ``prismatic``
+joints; ``fixed`` joints are merged: the child link's inertia is added to its parent body and the
+link becomes a :class:`~freefloat.models.Frame`. A link without ``<inertial>`` is massless. Link
+inertias are checked only once merged: a point-mass link (``ixx = iyy = izz = 0``) or one whose
+inertia is slightly indefinite is fine when fixed to a body that makes the sum physical; the
+merged body's inertia about its centre of mass must be positive semi-definite (up to rounding,
+see :class:`~freefloat.models.Body`). Massless links between moving joints (a hip of three
+revolute joints) are fine; a tree whose mass matrix is singular (a massless link at the end of a
+moving joint, a massless base with one arm) is refused by
+:class:`~freefloat.models.KinematicTree`, naming the joint or the base: Pinocchio loads such a
+file, but its ABA returns NaN for it.
+
+Refused, each with a message naming the link or joint: ``floating`` and ``planar`` joints inside
+the tree, closed loops (a link that is the child of two joints), negative masses, and mimic
+joints unless ``mimic="independent"`` is asked for (freefloat does not couple joints; see
+:func:`from_urdf`). A xacro file (``.xacro``, or ``<xacro:...>`` elements) is refused with the
+command that expands it. Limits, dynamics, transmissions, visual and collision elements are
+ignored.
 
 An optional, freefloat-specific ``<freefloat planar="true" end_effectors="a b"/>`` element inside
-``<robot>`` records the base kind and end-effector frames (other URDF tools ignore it).
+``<robot>`` records the base kind and end-effector frames (other URDF tools ignore it), and
+``base_size="x y z"`` the box the base is drawn as (a satellite bus, m).
 """
 
 from __future__ import annotations
@@ -31,12 +45,16 @@ from typing import Literal
 import numpy as np
 
 from freefloat._core.errors import ModelError, describe, shorten
-from freefloat.models.constructors import combine_bodies
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
-from freefloat.models.tree import Body, Frame, Joint, Placement
+from freefloat.models.tree import Body, Frame, Joint, Placement, inertia_tolerance
 
 _DECLARATION = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+# What only a xacro source holds: an element with the xacro: prefix, or a ${...} substitution
+# in an attribute value (xacro output keeps the xmlns:xacro declaration, so that says nothing).
+_XACRO = re.compile(r"<\s*xacro:|=\s*(\"[^\"]*|'[^']*)\$\{")
+MIMIC = ("refuse", "independent")
+"""What :func:`from_urdf` does with ``<mimic>`` joints (see its ``mimic`` parameter)."""
 _ENCODING = re.compile(rb"""\s*<\?xml[^>]*?\sencoding\s*=\s*["']([A-Za-z0-9._-]{1,40})["']""")
 # Byte-order marks, UTF-32 before UTF-16 (FF FE 00 00 starts like FF FE), and the first bytes
 # of "<?" in UTF-16 without one (XML 1.0, appendix F).
@@ -68,6 +86,35 @@ class _UrdfJoint:
     child: str
     placement: Placement
     axis: np.ndarray
+    mimic: str | None  # the joint it mimics, if any
+
+
+@dataclass(frozen=True)
+class UrdfParts:
+    """A URDF file read into model objects, before they become a robot.
+
+    Attributes
+    ----------
+    name : str
+        The ``<robot name=...>`` attribute.
+    planar : bool
+        The file's ``<freefloat planar=...>``, else ``False``.
+    end_effectors : tuple of str
+        The file's ``<freefloat end_effectors=...>``, else none.
+    bodies, joints, frames : tuple
+        :class:`~freefloat.models.Body` (the root link's body first), :class:`Joint` in
+        depth-first order and :class:`Frame` objects (links on fixed joints).
+    base_size : tuple of float or None
+        The file's ``<freefloat base_size="x y z">`` (the box drawn for the base), else ``None``.
+    """
+
+    name: str
+    planar: bool
+    end_effectors: tuple[str, ...]
+    bodies: tuple[Body, ...]
+    joints: tuple[Joint, ...]
+    frames: tuple[Frame, ...]
+    base_size: tuple[float, float, float] | None = None
 
 
 def from_urdf(
@@ -76,13 +123,14 @@ def from_urdf(
     planar: bool | None = None,
     name: str | None = None,
     end_effectors: tuple[str, ...] | None = None,
+    mimic: str = "refuse",
 ) -> FreeFloatingRobot:
     """Load a robot from a URDF file; its root link becomes the free-floating base.
 
     Parameters
     ----------
     path : str or Path
-        The ``.urdf`` file.
+        The ``.urdf`` file (UTF-8, or the encoding its byte-order mark or XML declaration says).
     planar : bool, optional
         Planar base (x, y, rotation about z). Default: the file's ``<freefloat planar=...>``
         element, else ``False``.
@@ -90,13 +138,38 @@ def from_urdf(
         Robot name; default the ``<robot name=...>`` attribute.
     end_effectors : tuple of str, optional
         End-effector frame names; default the file's ``<freefloat end_effectors=...>``, else none.
+    mimic : {"refuse", "independent"}, optional
+        What to do with joints that carry ``<mimic joint=...>`` (a gripper's second finger).
+        freefloat does not couple joints, so by default such a file is refused, naming the
+        joints. ``"independent"`` loads each mimic joint as a joint of its own, an extra degree
+        of freedom, which is what Pinocchio's ``buildModelFromUrdf`` does by default
+        (``mimic=False``).
 
     Raises
     ------
     ModelError
-        For a DOCTYPE/ENTITY declaration, malformed XML, a link without inertial data, a
-        non-positive-definite inertia, a closed loop, an unsupported joint type, unknown link
+        For a DOCTYPE/ENTITY declaration, malformed XML, a xacro file, a merged body whose
+        inertia is not positive semi-definite, a degenerate tree (a massless link at the end of a
+        moving joint), a closed loop, an unsupported joint type, mimic joints, unknown link
         names; the message names the file and the link or joint.
+
+    See Also
+    --------
+    freefloat.robots.mount : one or more arms from URDF files mounted on a satellite bus.
+    """
+    where, text = read_urdf(path)
+    return from_urdf_string(
+        text, planar=planar, name=name, end_effectors=end_effectors, where=where, mimic=mimic
+    )
+
+
+def read_urdf(path: object) -> tuple[str, str]:
+    """``(str(path), text)`` of a URDF file, decoded by :func:`decode_xml`.
+
+    Raises
+    ------
+    ModelError
+        Naming the path, if it is not a path or the file cannot be read or decoded.
     """
     if not isinstance(path, str | os.PathLike):
         raise ModelError(
@@ -118,13 +191,7 @@ def from_urdf(
                 "URDF path", "a readable file", f"{shorten(str(path))} ({reason})", "check it."
             )
         ) from None
-    return from_urdf_string(
-        decode_xml(data, str(path)),
-        planar=planar,
-        name=name,
-        end_effectors=end_effectors,
-        where=str(path),
-    )
+    return str(path), decode_xml(data, str(path))
 
 
 def decode_xml(data: bytes, where: str = "URDF") -> str:
@@ -188,17 +255,51 @@ def from_urdf_string(
     name: str | None = None,
     end_effectors: tuple[str, ...] | None = None,
     where: str = "URDF",
+    mimic: str = "refuse",
 ) -> FreeFloatingRobot:
     """Same as :func:`from_urdf` for URDF text; ``where`` prefixes error messages.
 
     ``text`` may also be the file's bytes, decoded by :func:`decode_xml`.
     """
+    parts = urdf_parts(text, where=where, mimic=mimic)
+    if planar is None:
+        planar = parts.planar
+    if end_effectors is None:
+        end_effectors = parts.end_effectors
+    try:
+        return FreeFloatingRobot.from_parts(
+            parts.bodies,
+            parts.joints,
+            parts.frames,
+            planar=planar,
+            name=name or parts.name,
+            end_effectors=end_effectors,
+            source=where,
+            base_size=parts.base_size,
+        )
+    except ModelError as error:
+        raise ModelError(f"{where}: {error}") from None
+
+
+def urdf_parts(text: str | bytes, *, where: str = "URDF", mimic: str = "refuse") -> UrdfParts:
+    """Read URDF text (or bytes) into bodies, joints and frames, without building a robot.
+
+    The bodies are checked one by one (a merged body's inertia); whether the tree is degenerate
+    depends on what it is mounted on, and is checked when a robot is built from them
+    (:func:`from_urdf_string`, :func:`freefloat.robots.mount`). Same errors as
+    :func:`from_urdf` otherwise.
+    """
+    if mimic not in MIMIC:
+        raise ModelError(
+            describe("mimic", f"one of {list(MIMIC)}", mimic, 'e.g. mimic="independent".')
+        )
     if isinstance(text, bytes | bytearray):
         text = decode_xml(bytes(text), where)
     if not isinstance(text, str):
         raise ModelError(
             describe(where, "URDF text (str) or bytes", type(text).__name__, "read the file first.")
         )
+    text = text.removeprefix("\ufeff")  # a byte-order mark left in text decoded elsewhere
     match = _DECLARATION.search(text)
     if match:
         line = text.count("\n", 0, match.start()) + 1
@@ -211,6 +312,7 @@ def from_urdf_string(
                 "delete the declaration and expand any entities by hand (xacro output is fine).",
             )
         )
+    _refuse_xacro(text, where)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as error:
@@ -218,26 +320,78 @@ def from_urdf_string(
     if root.tag != "robot":
         raise ModelError(describe(f"{where} root element", "<robot>", f"<{root.tag}>"))
     options = root.find("freefloat")
-    if planar is None:
-        planar = options is not None and options.get("planar", "false").lower() == "true"
-    if end_effectors is None:
-        listed = options.get("end_effectors", "") if options is not None else ""
-        end_effectors = tuple(listed.split())
+    planar = options is not None and options.get("planar", "false").lower() == "true"
+    listed = options.get("end_effectors", "") if options is not None else ""
+    base_size = None
+    if options is not None and options.get("base_size") is not None:
+        size = _floats(options.get("base_size"), 3, f"{where} <freefloat base_size>", ())
+        base_size = (float(size[0]), float(size[1]), float(size[2]))
     links = [_parse_link(element, where) for element in root.findall("link")]
     joints = [_parse_joint(element, where) for element in root.findall("joint")]
+    _refuse_mimic(joints, where, mimic)
     bodies, tree_joints, frames = _build_tree(links, joints, where)
-    try:
-        return FreeFloatingRobot.from_parts(
-            bodies,
-            tree_joints,
-            frames,
-            planar=planar,
-            name=name or root.get("name", "robot"),
-            end_effectors=end_effectors,
-            source=where,
+    return UrdfParts(
+        root.get("name", "robot"),
+        planar,
+        tuple(listed.split()),
+        tuple(bodies),
+        tuple(tree_joints),
+        tuple(frames),
+        base_size,
+    )
+
+
+def _refuse_xacro(text: str, where: str) -> None:
+    """A xacro source is not a URDF: say so, and how to expand it, before it fails as one."""
+    source = _without_comments(text)
+    if where.lower().endswith(".xacro") or _XACRO.search(source):
+        if not _XACRO.search(source):
+            return  # named .xacro but plain URDF inside (already expanded): load it
+        name = Path(where).name if where != "URDF" else "robot.urdf.xacro"
+        target = name.removesuffix(".xacro")
+        target = target if target.endswith(".urdf") else target + ".urdf"
+        raise ModelError(
+            describe(
+                where,
+                "a URDF file (plain XML)",
+                "a xacro file: it holds <xacro:...> macros or ${...} expressions that only "
+                "the xacro tool expands",
+                f"expand it first, `xacro {name} > {target}` (xacro comes with ROS, or "
+                f"`pip install xacro`), and load {target}.",
+            )
         )
-    except ModelError as error:
-        raise ModelError(f"{where}: {error}") from None
+
+
+def _without_comments(text: str) -> str:
+    """``text`` without ``<!-- ... -->`` comments (a linear scan: an unclosed comment ends it)."""
+    pieces, start = [], 0
+    while (opening := text.find("<!--", start)) >= 0:
+        pieces.append(text[start:opening])
+        closing = text.find("-->", opening + 4)
+        if closing < 0:
+            return "".join(pieces)
+        start = closing + 3
+    pieces.append(text[start:])
+    return "".join(pieces)
+
+
+def _refuse_mimic(joints: list[_UrdfJoint], where: str, mimic: str) -> None:
+    coupled = [j for j in joints if j.mimic is not None and j.kind != "fixed"]
+    if not coupled or mimic == "independent":
+        return
+    first = coupled[0]
+    more = f" (and {len(coupled) - 1} more: {[j.name for j in coupled[1:]]})" if coupled[1:] else ""
+    raise ModelError(
+        describe(
+            f"{where}, joint '{first.name}' <mimic joint='{first.mimic}'>{more}",
+            "joints that move independently (freefloat does not couple a joint to another)",
+            f"a mimic joint: its position follows joint '{first.mimic}' (multiplier * q + "
+            "offset), one degree of freedom for both",
+            "make the mimic joints fixed or delete their <mimic> elements, or load them as "
+            "independent joints (extra degrees of freedom, as Pinocchio does by default) with "
+            'mimic="independent" (in a config: mimic = "independent" under [robot]).',
+        )
+    )
 
 
 # -- parsing ------------------------------------------------------------------------------------
@@ -296,16 +450,9 @@ def _parse_link(element: ET.Element, where: str) -> _Link:
     frame = _origin(inertial.find("origin"), f"{here} <inertial>")
     inertia = frame.rotation @ local @ frame.rotation.T
     if mass < 0:
-        raise ModelError(describe(f"{here} mass", "a mass >= 0 kg", mass))
-    if mass > 0 and np.linalg.eigvalsh(inertia).min() <= 0:
-        raise ModelError(
-            describe(
-                f"{here} inertia",
-                "a positive-definite inertia about the CoM",
-                f"eigenvalues {np.linalg.eigvalsh(inertia).tolist()}",
-                "check ixx..izz (units kg m^2, about the CoM, in the <inertial> frame).",
-            )
-        )
+        raise ModelError(describe(f"{here} mass", "a mass >= 0 kg", mass, "check its sign."))
+    # The inertia is checked once merged with the links fixed to this one (_merged_body): a
+    # point-mass dummy link is fine on a body that has inertia of its own.
     return _Link(name, float(mass), frame.translation.copy(), inertia, has_inertial=True)
 
 
@@ -337,6 +484,7 @@ def _parse_joint(element: ET.Element, where: str) -> _UrdfJoint:
     )
     if kind != "fixed" and np.linalg.norm(axis) < 1e-12:
         raise ModelError(describe(f"{here} <axis xyz>", "a non-zero axis", axis.tolist()))
+    mimic = element.find("mimic")
     return _UrdfJoint(
         name,
         kind,
@@ -344,6 +492,7 @@ def _parse_joint(element: ET.Element, where: str) -> _UrdfJoint:
         str(child.get("link")),
         _origin(element.find("origin"), here),
         axis,
+        None if mimic is None else str(mimic.get("joint", "?")),
     )
 
 
@@ -442,7 +591,7 @@ def _build_tree(
     for link_name in order:
         if owner[link_name] != link_name:
             continue
-        bodies.append(_merged_body(link_name, order, owner, in_owner, by_name, parent_joint, where))
+        bodies.append(_merged_body(link_name, order, owner, in_owner, by_name, where))
     return bodies, body_joints, frames
 
 
@@ -452,44 +601,45 @@ def _merged_body(
     owner: dict[str, str],
     in_owner: dict[str, Placement],
     by_name: dict[str, _Link],
-    parent_joint: dict[str, _UrdfJoint],
     where: str,
 ) -> Body:
-    """Combine a link and the links fixed to it into one rigid body (parallel-axis theorem)."""
-    parts = [name for name in order if owner[name] == body_name and by_name[name].mass > 0]
-    if not by_name[body_name].has_inertial and not parts:
-        carried = (
-            f"it moves on joint '{parent_joint[body_name].name}'"
-            if body_name in parent_joint
-            else "it is the free-floating base"
-        )
+    """Combine a link and the links fixed to it into one rigid body (parallel-axis theorem).
+
+    The sum is formed from the links' raw numbers, each link's inertia rotated into the body
+    frame, as Pinocchio's URDF parser forms it; only the result must be a physical body.
+    """
+    parts = [name for name in order if owner[name] == body_name and by_name[name].has_inertial]
+    mass = sum(by_name[name].mass for name in parts)
+    coms = [
+        in_owner[name].translation + in_owner[name].rotation @ by_name[name].com for name in parts
+    ]
+    com = np.zeros(3)
+    if mass > 0:
+        com = sum((by_name[name].mass * c for name, c in zip(parts, coms, strict=True)), com) / mass
+    inertia = np.zeros((3, 3))
+    for name, c in zip(parts, coms, strict=True):
+        rotation, link = in_owner[name].rotation, by_name[name]
+        offset = c - com
+        inertia += rotation @ link.inertia @ rotation.T
+        inertia += link.mass * (offset @ offset * np.eye(3) - np.outer(offset, offset))
+    inertia = 0.5 * (inertia + inertia.T)
+    eigenvalues = np.linalg.eigvalsh(inertia)
+    if eigenvalues.min() < -inertia_tolerance(mass, eigenvalues):
+        fixed = [name for name in parts if name != body_name]
+        merged = f" (merged with {fixed}, fixed to it)" if fixed else ""
         raise ModelError(
             describe(
-                f"{where}, link '{body_name}'",
-                f"an <inertial> element with mass and inertia ({carried})",
-                "no inertial data",
-                "add <inertial> with <mass> and <inertia>; only links attached by fixed joints "
-                "may omit it.",
+                f"{where}, link '{body_name}' inertia{merged}",
+                "a positive semi-definite inertia about the centre of mass (kg m^2)",
+                f"eigenvalues {eigenvalues.tolist()}",
+                "check ixx..izz (units kg m^2, about the CoM, in the <inertial> frame); the "
+                "products of inertia must not outweigh the moments.",
             )
         )
-    if not parts:
-        raise ModelError(describe(f"{where}, link '{body_name}' mass", "a positive mass", 0.0))
     try:
-        pieces = [
-            (
-                Body(name, by_name[name].mass, by_name[name].com, _pd(by_name[name].inertia)),
-                in_owner[name],
-            )
-            for name in parts
-        ]
-        return combine_bodies(body_name, pieces)
+        return Body(body_name, mass, com, inertia)
     except ModelError as error:
         raise ModelError(f"{where}: {error}") from None
-
-
-def _pd(inertia: np.ndarray) -> np.ndarray:
-    """Symmetrise (URDF gives six numbers, rotation by rpy adds rounding)."""
-    return 0.5 * (inertia + inertia.T)
 
 
 # -- export -------------------------------------------------------------------------------------
@@ -526,8 +676,9 @@ def to_urdf(robot: FreeFloatingRobot) -> str:
     if robot.source:
         lines.append(f"  <!-- {robot.source.replace('--', '-')} -->")
     planar = "true" if robot.planar else "false"
+    size = f' base_size="{_num(np.array(robot.base_size))}"' if robot.base_size else ""
     lines.append(
-        f'  <freefloat planar="{planar}" end_effectors="{" ".join(robot.end_effectors)}"/>'
+        f'  <freefloat planar="{planar}" end_effectors="{" ".join(robot.end_effectors)}"{size}/>'
     )
     for body in tree.bodies:
         lines += [
