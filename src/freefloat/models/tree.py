@@ -540,7 +540,10 @@ def _check_not_degenerate(
             pivot, bound = float(s @ u), float(s @ rigid[c] @ s)
             if not (np.isfinite(pivot) and np.isfinite(bound)):
                 return  # overflowing inputs: nothing to judge (the solve reports them)
-            if pivot <= _DEGENERATE_RTOL * bound or bound <= 0.0:
+            # A subtree that the motion does not move at all (a point mass on its own axis)
+            # leaves only rounding in `bound`: compare it with the subtree's own size.
+            floor = _DEGENERATE_RTOL * _inertia_size(rigid[c])
+            if pivot <= _DEGENERATE_RTOL * bound or bound <= floor:
                 _refuse_joint(joints[j], bodies[c], float(rigid[c][0, 0]))
             articulated[p] = articulated[p] + articulated[c] - np.outer(u, u) / pivot
             rigid[p] = rigid[p] + rigid[c]
@@ -596,6 +599,17 @@ def _rodrigues(axis: np.ndarray, angle: float) -> np.ndarray:
 
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _inertia_size(inertia: np.ndarray) -> float:
+    """A frame-free size of a 6x6 inertia about the base origin: the trace of its rotational
+    inertia about its own centre of mass plus ``mass x (1 mm)^2``, kg m^2."""
+    mass = float(inertia[0, 0])
+    if not mass > 0:
+        return float(np.trace(inertia[3:, 3:]))
+    com = np.array([inertia[5, 1], inertia[3, 2], inertia[4, 0]]) / mass  # from mass * [c]x
+    central = inertia[3:, 3:] - mass * (com @ com * np.eye(3) - np.outer(com, com))
+    return float(np.trace(central)) + mass * 1e-6
 
 
 def _spatial_inertia(
