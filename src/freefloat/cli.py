@@ -138,7 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     terminated: list[int] = []
     try:
         with _sigterm_as_interrupt(terminated):
-            return _dispatch(args)
+            return _dispatch_then_compile(args)
     except KeyboardInterrupt:
         print("interrupted" + (" (SIGTERM)" if terminated else ""), file=sys.stderr)
         return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
@@ -215,6 +215,21 @@ def _progress(quiet: bool):
     from freefloat._solve import _progress_line
 
     return lambda row: print(_progress_line(row), flush=True)
+
+
+def _dispatch_then_compile(args) -> int:
+    """Run the command, then start the compiles to C that ``jit = "auto"`` put off.
+
+    On a machine with few cores a compile waits for the end of the solve
+    (:data:`freefloat.transcription.derivatives.CONCURRENT_COMPILE_CORES`); here it waits until
+    the results are written too, so that it slows neither the simulation nor the figures.
+    """
+    from freefloat.transcription.derivatives import holding_compiles, start_deferred_compiles
+
+    with holding_compiles():
+        code = _dispatch(args)
+    start_deferred_compiles()
+    return code
 
 
 def _solve(args) -> int:
@@ -372,12 +387,19 @@ def _sweep(args) -> int:
 
 
 def _robots() -> int:
+    import textwrap
+
     from freefloat import robots
 
+    # One row per robot (its name first, for `cut` and `awk`), then where its numbers come
+    # from, whole: a source cut to one line hid the half that says what was assumed.
     for name in robots.names():
         robot = robots.get(name)
         kind = "planar" if robot.planar else "spatial"
-        print(f"{name:24s} {robot.n_joints:2d} joints  {kind:7s}  {robot.source[:70]}")
+        print(f"{name:24s} {robot.n_joints:2d} joints  {kind}")
+        source = robot.source or "(no source given)"
+        wrapped = textwrap.wrap(source, width=96, break_on_hyphens=False, break_long_words=False)
+        print("\n".join("    " + line for line in wrapped))
     return EXIT_SOLVED
 
 

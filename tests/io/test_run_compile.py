@@ -46,3 +46,31 @@ def test_on_a_small_machine_the_compile_starts_after_the_solve(tmp_path, monkeyp
     assert {row.derivative_code for row in run.result.history} == {"vm"}
     assert any("after this solve" in line for line in lines)
     assert "runs in the background" in lines[-1]
+
+
+def test_the_command_line_starts_the_compile_once_its_results_are_written(
+    tmp_path, monkeypatch, capsys
+):
+    from freefloat.cli import main
+    from freefloat.transcription import jit
+
+    compiler = tmp_path / "slow-cc"
+    compiler.write_text('#!/bin/sh\nsleep 30\nwhile [ "$1" != "-o" ]; do shift; done\n: > "$2"\n')
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
+    monkeypatch.setenv("FREEFLOAT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
+    monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 10**6)
+    out = tmp_path / "out"
+    seen: list[bool] = []
+    original = jit.start_compile
+
+    def start(*args, **kwargs):
+        seen.append((out / "summary.json").exists())
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(jit, "start_compile", start)
+    code = main(["solve", str(EXAMPLES / "seed_two_link.toml"), "--out", str(out), "--no-figures"])
+    assert code == 0
+    assert seen == [True]  # started once, after the results were written
+    assert "when this run has written its results" in capsys.readouterr().out

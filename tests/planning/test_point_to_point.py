@@ -306,3 +306,16 @@ def test_spatial_targets_read_the_quaternion_normalised():
         float(rotation.function(0.0, x_unit, u, [])),
         rtol=1e-12,
     )
+
+
+def test_the_phase_is_built_once_and_not_pickled():
+    """The same immutable Phase comes back (its derivative caches key on it); a pickled task
+    leaves it behind (it holds CasADi Functions) and builds its own."""
+    import pickle
+
+    task = PointToPoint(ff.robots.seed_two_link(), q0=[0.0, 0.0], qf=[0.5, 0.5])
+    phase = task.phase()
+    assert task.phase() is phase and task.problem().phases[0] is phase
+    copy = pickle.loads(pickle.dumps(task))
+    assert "_built_phase" not in copy.__dict__
+    assert copy.phase() is not phase and copy.phase().state_names == phase.state_names

@@ -20,6 +20,7 @@ from freefloat.ocp import Problem
 from freefloat.planning import CostTerms, PointToPoint
 from freefloat.planning.size import estimate_cost
 from freefloat.transcription.derivatives import (
+    compile_deferred,
     compiles,
     compiling,
     defers_compile,
@@ -114,7 +115,12 @@ def run_config(
         )
     if progress is not None:
         job = compiling(problem.phases[0], setup.derivatives)
-        if job is not None:
+        if compile_deferred(problem.phases[0], setup.derivatives):
+            progress(
+                "the compile to C starts in the background when this run has written its "
+                "results, and fills the cache: the next run of this robot and cost starts compiled"
+            )
+        elif job is not None:
             progress(
                 f"the compile to C runs in the background ({job.elapsed():.0f} s so far) and "
                 "fills the cache: the next run of this robot and cost starts compiled"

@@ -372,7 +372,24 @@ class PointToPoint:
         return Problem(self.phase(), name=f"{self.robot.name}: {self.name}")
 
     def phase(self) -> Phase:
-        """The phase: states ``q, qd`` (and base attitude), controls ``tau``, cost, targets."""
+        """The phase: states ``q, qd`` (and base attitude), controls ``tau``, cost, targets.
+
+        Built once per task and then returned again: a Phase is immutable, and building it
+        runs the inverse kinematics of the guess (about 0.8 s on a 6-joint arm) and keys the
+        caches of node derivatives and compiled code, which the same object then finds.
+        """
+        built = self.__dict__.get("_built_phase")
+        if built is None:
+            built = self._build_phase()
+            # A frozen dataclass: the memo goes into __dict__ directly, as functools does.
+            self.__dict__["_built_phase"] = built
+        return built
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The memo holds CasADi Functions and closures: rebuilt where the task is unpickled.
+        return {k: v for k, v in self.__dict__.items() if k != "_built_phase"}
+
+    def _build_phase(self) -> Phase:
         robot, n = self.robot, self.n_joints
         q0 = self._vector(self.q0, "q0")
         qf = None if self.qf is None else self._vector(self.qf, "qf")

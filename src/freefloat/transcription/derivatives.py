@@ -25,11 +25,14 @@ events, linkages) depend on a handful of variables and are left to CasADi.
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
 import os
 import time
 import warnings
 import weakref
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import casadi as ca
@@ -253,6 +256,7 @@ _COMPILED: weakref.WeakKeyDictionary[Phase, dict[tuple, NodeFunctions]] = (
 )
 # Compiles put off until the solve ends, on a machine with few cores (defers_compile()).
 _DEFERRED: dict[tuple[Phase, tuple], tuple[list[ca.Function], Derivatives]] = {}
+_HELD = [0]  # depth of holding_compiles() blocks
 _PENDING: weakref.WeakKeyDictionary[Phase, dict[tuple, _jit.PendingCompile | None]] = (
     weakref.WeakKeyDictionary()
 )
@@ -304,6 +308,10 @@ def _in_the_background(
         if size < JIT_AUTO_INSTRUCTIONS and not cached:
             return functions
         if not cached and defers_compile():
+            if not _DEFERRED:
+                # Whoever forgets to start it (an interrupted solve, a held caller that raised):
+                # the compile still starts when the process ends.
+                atexit.register(start_deferred_compiles)
             _DEFERRED[(phase, key)] = (triple, options)
             return functions
         try:
@@ -326,9 +334,34 @@ def _in_the_background(
     return compiled[key]
 
 
+@contextlib.contextmanager
+def holding_compiles() -> Iterator[None]:
+    """Within the block, a solve leaves the compiles ``jit="auto"`` put off to its caller.
+
+    The command line holds them while it solves, simulates and writes its results, then starts
+    them (:func:`start_deferred_compiles`): a compiler started at the end of the solve ran beside
+    the simulation and the figures and slowed them. Without a hold, ``solve`` starts them as it
+    returns.
+    """
+    _HELD[0] += 1
+    try:
+        yield
+    finally:
+        _HELD[0] -= 1
+
+
+def compile_deferred(phase: Phase, options: Derivatives) -> bool:
+    """Whether a compile of ``phase``'s node Functions waits for the end of the run."""
+    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    return (phase, key) in _DEFERRED
+
+
 def start_deferred_compiles() -> None:
     """Start the compiles ``jit="auto"`` put off while a solve ran (see
-    :data:`CONCURRENT_COMPILE_CORES`); they run on after the process ends and fill the cache."""
+    :data:`CONCURRENT_COMPILE_CORES`); they run on after the process ends and fill the cache.
+    Does nothing inside :func:`holding_compiles`."""
+    if _HELD[0]:
+        return
     while _DEFERRED:
         (phase, key), (triple, options) = _DEFERRED.popitem()
         pending = _PENDING.setdefault(phase, {})
