@@ -266,7 +266,7 @@ def fill_cache(case: str) -> dict[str, Any]:
     config = parse_config(dumps(data), str(CASES[case]))
     task = build_task(config, build_robot(config))
     functions = node_functions(task.problem().phases[0])
-    triple = [functions.jacobian, functions.gradient, functions.hessian]
+    triple = functions.compiled_set
     was_cached = jit.is_cached(triple)
     jit.compile_functions(triple)
     return {

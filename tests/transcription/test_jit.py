@@ -34,7 +34,7 @@ def test_compiled_derivatives_equal_the_virtual_machine(tmp_path):
         problem, mesh, derivatives=ff.Derivatives(jit=True, cache_dir=tmp_path)
     ).nlp
     libraries = sorted(p.name for p in tmp_path.glob("*.so"))
-    assert len(libraries) == 3  # Jacobian, gradient, Hessian
+    assert len(libraries) == 4  # Jacobian, gradient, Hessian, values
     assert not list(tmp_path.glob("*.tmp"))
     for ours, theirs in zip(_values(compiled), _values(vm), strict=True):
         np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13)

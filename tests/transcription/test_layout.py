@@ -236,9 +236,10 @@ def test_graph_size_does_not_grow_with_the_mesh(scheme):
     large, large_calls = _graph(problem, [ff.Mesh.uniform(500, 4)] * 2, scheme)
     assert small == large  # 100 vs 2000 nodes per phase: same number of operations
     for calls, n in ((small_calls, 100), (large_calls, 2000)):
-        # The dynamics, path constraints and integrands of a phase: one mapped call each phase.
-        mapped = [c for c in calls if re.fullmatch(r"map\d+_\w+_continuous", c)]
-        assert sorted(mapped) == [f"map{n}_burn_continuous", f"map{n}_coast_continuous"]
+        # The dynamics, path constraints and integrands of a phase (its node outputs, which
+        # compiled code may evaluate): one mapped call each phase.
+        mapped = [c for c in calls if re.fullmatch(r"map\d+_\w+_node_val", c)]
+        assert sorted(mapped) == [f"map{n}_burn_node_val", f"map{n}_coast_node_val"]
 
 
 @pytest.mark.parametrize(

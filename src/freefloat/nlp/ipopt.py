@@ -384,6 +384,11 @@ class NLPSolver:
             }
             if all(fn is not None for fn in supplied.values()):
                 opts.update(supplied)
+                # The NLP has no parameters; without this CasADi differentiates f and g once
+                # more for their (empty) multipliers, through node Functions that may be
+                # compiled code without derivatives.
+                opts["calc_lam_p"] = False
+                opts["no_nlp_grad"] = True
             elif not self._expand:
                 opts.update(_split_derivatives(self.nlp))
             try:

@@ -32,7 +32,7 @@ import os
 import time
 import warnings
 import weakref
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -192,6 +192,10 @@ class NodeFunctions:
         ``(v, s, c, m[n_outputs]) -> nonzeros of triu(d2(m' r)/dv2)``, column-major.
     hessian_rows, hessian_cols : ndarray of int
         Local-variable indices of each Hessian nonzero (``row <= col``).
+    values : casadi.Function
+        ``(v, s, c) -> r``: the node outputs themselves. The NLP's objective and nonlinear
+        constraints are assembled from them, so that compiled code evaluates them too (in
+        CasADi's virtual machine they were a fifth to a third of an iteration on a spatial arm).
     code : str
         What evaluates them: :data:`VIRTUAL_MACHINE` or :data:`COMPILED_CODE`.
     compile_time : float
@@ -208,8 +212,27 @@ class NodeFunctions:
     hessian: ca.Function
     hessian_rows: np.ndarray
     hessian_cols: np.ndarray
+    values: ca.Function
     code: str = VIRTUAL_MACHINE
     compile_time: float = 0.0
+
+    @property
+    def compiled_set(self) -> list[ca.Function]:
+        """The Functions a compile to C turns into one library each, in :meth:`with_compiled`'s
+        order."""
+        return [self.jacobian, self.gradient, self.hessian, self.values]
+
+    def with_compiled(self, functions: Sequence[ca.Function]) -> NodeFunctions:
+        """A copy that evaluates the compiled ``functions`` (in :attr:`compiled_set` order)."""
+        jacobian, gradient, hessian, values = functions
+        return dataclasses.replace(
+            self,
+            jacobian=jacobian,
+            gradient=gradient,
+            hessian=hessian,
+            values=values,
+            code=COMPILED_CODE,
+        )
 
 
 @dataclass(frozen=True)
@@ -279,15 +302,12 @@ def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
     compiled = _COMPILED.setdefault(phase, {})
     if key in compiled:
         return compiled[key]
-    triple = [functions.jacobian, functions.gradient, functions.hessian]
+    triple = functions.compiled_set
     if options.jit == "auto":
         return _in_the_background(phase, functions, triple, key, options)
     begin = time.perf_counter()
-    jacobian, gradient, hessian = _jit.compile_functions(
-        triple, flags=options.flags, directory=options.cache_dir
-    )
-    compiled[key] = dataclasses.replace(
-        functions, jacobian=jacobian, gradient=gradient, hessian=hessian, code=COMPILED_CODE
+    compiled[key] = functions.with_compiled(
+        _jit.compile_functions(triple, flags=options.flags, directory=options.cache_dir)
     )
     # The wait belongs to this mesh only; later meshes find the cached copy.
     return dataclasses.replace(compiled[key], compile_time=time.perf_counter() - begin)
@@ -304,7 +324,7 @@ def _in_the_background(
     pending = _PENDING.setdefault(phase, {})
     cached = _jit.is_cached(triple, options.flags, options.cache_dir)
     if key not in pending:
-        size = sum(f.n_instructions() for f in triple)
+        size = derivative_size(functions)
         if size < JIT_AUTO_INSTRUCTIONS and not cached:
             return functions
         if not cached and defers_compile():
@@ -324,13 +344,11 @@ def _in_the_background(
     if job is None or not (cached or job.done()):
         return functions
     try:
-        jacobian, gradient, hessian = job.load()
+        loaded = job.load()
     except SolverError as error:
         return _fall_back(pending, key, functions, error)
     compiled = _COMPILED.setdefault(phase, {})
-    compiled[key] = dataclasses.replace(
-        functions, jacobian=jacobian, gradient=gradient, hessian=hessian, code=COMPILED_CODE
-    )
+    compiled[key] = functions.with_compiled(loaded)
     return compiled[key]
 
 
@@ -412,10 +430,18 @@ def compiles(phase: Phase, options: Derivatives) -> bool:
     if key in _COMPILED.get(phase, {}) or key in _PENDING.get(phase, {}):
         return False
     functions = node_functions(phase)
-    triple = [functions.jacobian, functions.gradient, functions.hessian]
+    triple = functions.compiled_set
     if _jit.is_cached(triple, options.flags, options.cache_dir):
         return False
-    return options.jit is True or sum(f.n_instructions() for f in triple) >= JIT_AUTO_INSTRUCTIONS
+    return options.jit is True or derivative_size(functions) >= JIT_AUTO_INSTRUCTIONS
+
+
+def derivative_size(functions: NodeFunctions) -> int:
+    """SX instructions of the Jacobian, gradient and Hessian: what :data:`JIT_AUTO_INSTRUCTIONS`
+    compares (the values Function is a small part of the same work)."""
+    return sum(
+        f.n_instructions() for f in (functions.jacobian, functions.gradient, functions.hessian)
+    )
 
 
 def _build_node_functions(phase: Phase) -> NodeFunctions:
@@ -463,6 +489,7 @@ def _build_node_functions(phase: Phase) -> NodeFunctions:
         ),
         hessian_rows=h_rows,
         hessian_cols=h_cols,
+        values=ca.Function(f"{name}_val", [v, s, c], [r], ["v", "s", "c"], ["r"]),
     )
 
 
@@ -556,23 +583,25 @@ def node_coefficients(
 
 def assemble(
     z: ca.MX,
-    f: ca.MX,
-    g: ca.MX,
+    g_linear: ca.MX,
     phases: list[PhaseNodes],
     linear_jacobian: ca.DM,
     f_rest: ca.MX,
     g_rest: ca.MX | None,
     threads: int = 1,
-) -> tuple[ca.Function, ca.Function, ca.Function]:
-    """``grad_f``, ``jac_g`` and ``hess_lag`` (nlpsol's signatures), assembled from the nodes.
+) -> tuple[ca.MX, ca.MX, ca.Function, ca.Function, ca.Function]:
+    """``f``, ``g``, ``grad_f``, ``jac_g`` and ``hess_lag`` (nlpsol's), assembled from the nodes.
+
+    The objective and the constraints are rebuilt from the node outputs (the ``values``
+    Function) rather than from the blocks' own expressions: the same numbers, but evaluated by
+    the node Functions, compiled when the derivatives are.
 
     Parameters
     ----------
     z : casadi.MX
         The NLP's decision symbol.
-    f, g : casadi.MX
-        The objective and the constraints (``grad_f`` and ``jac_g`` return them with their
-        derivatives, as nlpsol expects).
+    g_linear : casadi.MX
+        The rows of ``g`` linear in ``z`` (zero elsewhere).
     phases : list of PhaseNodes
     linear_jacobian : casadi.DM
         Constant Jacobian of the linear part of ``g``.
@@ -605,6 +634,10 @@ def assemble(
         )
         gradient = gradient + ca.mtimes(_dm_sparse(gather), ca.vertcat(*nodes.gradient))
 
+    f = f_rest + sum(nodes.objective, ca.MX(0))
+    g = g_linear + sum(nodes.constraints, ca.MX.zeros(n_g, 1))
+    if g_rest is not None:
+        g = g + g_rest
     p = ca.MX.sym("p", 0, 1)
     grad_f = ca.Function(
         "nlp_grad_f", [z, p], [f, ca.densify(gradient)], ["x", "p"], ["f", "grad_f_x"]
@@ -617,7 +650,7 @@ def assemble(
         ["x", "p", "lam_f", "lam_g"],
         ["triu_hess_gamma_x_x"],
     )
-    return grad_f, jac_g, hess_lag
+    return f, g, grad_f, jac_g, hess_lag
 
 
 @dataclass
@@ -627,6 +660,8 @@ class _EvaluatedNodes:
     jacobian: list[ca.MX]
     hessian: list[ca.MX]
     gradient: list[ca.MX]
+    objective: list[ca.MX]  # each phase's objective terms from its node outputs
+    constraints: list[ca.MX]  # each phase's node-output rows of g, zero elsewhere
     gradient_index: list[np.ndarray]
     jacobian_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
     hessian_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -640,7 +675,7 @@ def _evaluated_nodes(
     """Each phase's node Functions mapped over its nodes, on the NLP's variables."""
     n_z = int(z.numel())
     z_padded = ca.vertcat(z, ca.MX.zeros(1, 1))  # index n_z: the placeholder of fixed times
-    out = _EvaluatedNodes([], [], [], [], [], [], 0, 0)
+    out = _EvaluatedNodes([], [], [], [], [], [], [], [], 0, 0)
     for ph in phases:
         fn, n_nodes = ph.functions, ph.node_s.size
         index = np.where(ph.local_index < 0, n_z, ph.local_index)
@@ -648,6 +683,9 @@ def _evaluated_nodes(
         s = ca.DM(ph.node_s).T
         c = ca.DM(ph.constants)
         out.jacobian.append(ca.vec(_map(fn.jacobian, n_nodes, threads)(local, s, c)))
+        r = ca.vec(_map(fn.values, n_nodes, threads)(local, s, c))
+        out.objective.append(ca.dot(ca.DM(ph.objective), r))
+        out.constraints.append(ca.mtimes(_dm_sparse(ph.coefficients), r))
         multipliers = ca.mtimes(ca.DM(_dm_sparse(ph.coefficients.T)), lam_g) + lam_f * ca.DM(
             ph.objective
         )

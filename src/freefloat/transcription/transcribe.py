@@ -189,10 +189,9 @@ def _nlp(
             for b, node_functions in zip(built, functions, strict=True)
         ]
         has_boundary = any(block.is_boundary for block in blocks)
-        grad_f, jac_g, hess_lag = assemble(
+        f, g, grad_f, jac_g, hess_lag = assemble(
             z_symbol,
-            f,
-            g,
+            g_linear,
             nodes,
             linear_jacobian,
             f_rest,
