@@ -45,6 +45,7 @@ bench: install
 	$(BIN)/python benchmarks/peers.py
 	$(BIN)/python benchmarks/scale.py --timeout 240
 	$(BIN)/python benchmarks/spatial.py
+	$(BIN)/python benchmarks/outputs.py
 	@date -u +"bench finished %H:%M:%S"
 
 # The long fuzzing profile: 20,000 hypothesis examples per fuzz test (make test runs 1,400).

@@ -9,16 +9,27 @@ writes into a directory being assembled (``freefloat compare`` puts several runs
 
 from __future__ import annotations
 
+import contextlib
 import json
-from collections.abc import Mapping
+import os
+import pickle
+import select
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from freefloat.io.atomic import write_text
 from freefloat.io.report import write_report
 from freefloat.io.results import write_data
 from freefloat.io.run import Run
 from freefloat.io.rundir import results_directory
+
+T = TypeVar("T")
+U = TypeVar("U")
 
 
 def write_results(
@@ -88,32 +99,8 @@ def write_run(
     figure_files: dict[str, Path] = {}
     gif: Path | None = None
     if figures and run.result.solution is not None:
-        from freefloat.plotting import animate
-        from freefloat.plotting import figures as draw_figures
-        from freefloat.plotting.mesh_history import plot_mesh_history
-
-        compare: dict[str, Any] | None = None
-        if comparison:
-            # Pass each method's own simulation along, so it is not simulated again.
-            compare = {
-                name: other.result if other.simulation is None else (other.result, other.simulation)
-                for name, other in comparison.items()
-                if other is not run
-            }
-        figure_files = dict(
-            draw_figures(
-                run.result,
-                run.task,
-                run.simulation,
-                path,
-                tolerance=run.config.method.tolerance,
-                compare=compare,
-                label=run.method,
-            )
-        )
-        figure_files["mesh_history"] = plot_mesh_history(run.result, path / "mesh_history.png")
-        if animation:
-            gif = Path(animate(run.result, run.task, path / "animation.gif"))
+        figure_files, gif = _draw(path, run, comparison, animation=animation)
+        if gif is not None:
             files["animation"] = gif
     files.update(figure_files)
     files["report"] = write_report(
@@ -125,3 +112,128 @@ def write_run(
         title=f"freefloat: {run.robot.name}, {run.method}",
     )
     return files
+
+
+# The two halves of the drawing, about equal in time on the seed problem (0.3 to 0.4 s each).
+_HERE = ("joint_angles", "joint_rates", "angle_errors", "rate_errors", "torques")
+_THERE = ("base_attitude",)  # and the mesh history and the animation
+
+
+def _draw(
+    path: Path, run: Run, comparison: Mapping[str, Run] | None, *, animation: bool
+) -> tuple[dict[str, Path], Path | None]:
+    """Draw the figures (and the GIF) of ``run`` into ``path``: by name, and the GIF or None."""
+    from freefloat.plotting import FIGURE_FILES, animate, prepare
+    from freefloat.plotting import figures as draw_figures
+    from freefloat.plotting.mesh_history import plot_mesh_history
+
+    prepare()  # matplotlib imported once, before the work is split: a forked child inherits it
+
+    compare: dict[str, Any] | None = None
+    if comparison:
+        # Pass each method's own simulation along, so it is not simulated again.
+        compare = {
+            name: other.result if other.simulation is None else (other.result, other.simulation)
+            for name, other in comparison.items()
+            if other is not run
+        }
+    common = {"tolerance": run.config.method.tolerance, "compare": compare, "label": run.method}
+
+    def here() -> dict[str, Path]:
+        return draw_figures(run.result, run.task, run.simulation, path, names=_HERE, **common)
+
+    def there() -> dict[str, Path]:
+        drawn = draw_figures(run.result, run.task, run.simulation, path, names=_THERE, **common)
+        drawn["mesh_history"] = plot_mesh_history(run.result, path / "mesh_history.png")
+        if animation:
+            drawn["animation"] = Path(animate(run.result, run.task, path / "animation.gif"))
+        return drawn
+
+    mine, theirs = in_two(here, there)
+    drawn = {**mine, **theirs}
+    gif = drawn.pop("animation", None)
+    order = [*FIGURE_FILES, "mesh_history"]
+    return {name: drawn[name] for name in order if name in drawn}, gif
+
+
+def in_two(here: Callable[[], T], there: Callable[[], U]) -> tuple[T, U]:
+    """``(here(), there())``, ``there`` run meanwhile in a forked child process where it can.
+
+    Drawing is pure Python in matplotlib, one core's work: on two idle cores the figures and
+    the GIF take about half the time side by side. The child is only a helper: it writes its
+    files and sends back what ``there`` returned (pickled); when it fails in any way, ``there``
+    runs here afterwards, so that a real error (a full disk) is raised here, as without a
+    child. Serial unless asked for and safe (see :func:`can_fork`).
+    """
+    if not can_fork():
+        return here(), there()
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns, never runs the parent's exit handlers
+        code = 1
+        try:
+            os.close(read)
+            signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C and a kill end it at once
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            data = pickle.dumps(there())
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(data)
+            code = 0
+        except BaseException:  # reported by the exit code: the parent then does it itself
+            pass
+        finally:
+            os._exit(code)
+    os.close(write)
+    finished, data, status = False, b"", 1
+    try:
+        start = time.monotonic()
+        mine = here()
+        # A helper that takes ten times as long as this half (a minute at least) is stuck:
+        # stopped, and its half done here.
+        data = _read_until_closed(
+            read, time.monotonic() + max(60.0, 10 * (time.monotonic() - start))
+        )
+        if data is not None:
+            _, status = os.waitpid(pid, 0)
+            finished = True
+    finally:
+        os.close(read)
+        if not finished:  # here() failed, was interrupted, or the helper is stuck: stop it
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+            with contextlib.suppress(ChildProcessError):
+                os.waitpid(pid, 0)
+    if finished and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 and data:
+        return mine, pickle.loads(data)
+    return mine, there()
+
+
+def _read_until_closed(fd: int, deadline: float) -> bytes | None:
+    """Everything written to the pipe ``fd`` until its writer closes it; None past ``deadline``."""
+    chunks = []
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0 or not select.select([fd], [], [], left)[0]:
+            return None
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+
+
+def can_fork() -> bool:
+    """Whether :func:`in_two` forks: asked for, on Linux, two CPUs or more, no other thread.
+
+    Off unless ``FREEFLOAT_FIGURE_HELPER=on`` (or ``1``): on the shared 2-core machine the
+    helper was measured on (``benchmarks/outputs.py``, rows ``full`` and ``full-helper``) it
+    saved 0.4 s only when the other core was idle, and cost time otherwise (the child draws
+    its first figure and GIF from cold caches, and shares a busy core). A process with other
+    threads may hold locks a child would wait for forever (a Dask worker draws in a thread of
+    its own: serial there); macOS's system libraries are not safe to use after a fork.
+    """
+    choice = os.environ.get("FREEFLOAT_FIGURE_HELPER", "off").strip().lower()
+    if choice not in ("on", "1", "yes", "true") or sys.platform != "linux":
+        return False
+    if threading.current_thread() is not threading.main_thread() or threading.active_count() > 1:
+        return False
+    return len(os.sched_getaffinity(0)) >= 2

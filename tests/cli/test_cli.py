@@ -216,9 +216,27 @@ def test_help_on_every_command(command, capsys):
 def test_robots_lists_the_library(capsys):
     assert main(["robots"]) == EXIT_SOLVED
     lines = capsys.readouterr().out.splitlines()
-    assert [line.split()[0] for line in lines] == list(robots.names())
-    seed = next(line for line in lines if line.startswith("seed_two_link "))
+    rows = [line for line in lines if not line.startswith(" ")]
+    assert [line.split()[0] for line in rows] == list(robots.names())
+    seed = next(line for line in rows if line.startswith("seed_two_link "))
     assert " 2 joints" in seed and "planar" in seed
+
+
+def test_robots_prints_every_source_whole(capsys):
+    # The sources say what was assumed (the iiwa's satellite bus) at their end: never cut.
+    assert main(["robots"]) == EXIT_SOLVED
+    text = capsys.readouterr().out
+    for name in robots.names():
+        source = robots.get(name).source
+        start = text.index(name + " ")
+        following = text[start:].split("\n", 1)[1]
+        indented = []
+        for line in following.splitlines():
+            if not line.startswith("    "):
+                break
+            indented.append(line.strip())
+        assert " ".join(indented) == " ".join(source.split()), name
+    assert all(len(line) <= 100 for line in text.splitlines())
 
 
 def test_compare_writes_one_row_per_method(tmp_path, config, capsys):
@@ -364,3 +382,15 @@ def test_ctrl_c_inside_ipopt_exits_130_and_keeps_its_results(config, tmp_path, m
     assert data["status"] == "interrupted"
     assert data["message"].startswith("interrupted (Ctrl-C): NLP on mesh iteration 0")
     assert handler_after is signal.default_int_handler  # handler restored
+
+
+def test_an_unknown_frame_gets_a_did_you_mean(tmp_path, capsys):
+    text = EXAMPLE.read_text(encoding="utf-8").replace('qf = ["pi/3", "4*pi/5"]\n', "")
+    text += '\n[task.end_effector]\nframe = "end_efector"\nposition = [1.0, 0.5]\n'
+    path = tmp_path / "typo.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["solve", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == EXIT_USAGE
+    error = capsys.readouterr().err
+    assert "got 'end_efector'" in error and "Did you mean 'end_effector'?" in error
+    assert error.count("\n") == 1  # one line, no traceback
+    assert not (tmp_path / "out").exists()

@@ -623,28 +623,32 @@ def test_figures_draw_joint_and_method_names_literally(tmp_path, names):
     """Was: ValueError (ParseFatalException: Unknown symbol) when the figure was drawn."""
     from matplotlib.figure import Figure
 
-    from freefloat.plotting import plot_joint_angles, plot_torques
+    from freefloat.plotting import plot_joint_angles, plot_torques, trajectory
 
     task, result = _named_case(*names)
     compare = {"A$": result, "$\\x$": result, "$$": result}
-    drawn: list[Figure] = []
-    original = Figure.savefig
+    legends: list[list[str]] = []
+    original = trajectory.save_png
 
-    def keep(fig, *args, **kwargs):
-        drawn.append(fig)
-        return original(fig, *args, **kwargs)
+    def keep(fig: Figure, path):
+        # Read the legend when the figure is written: the next figure reuses the object.
+        legends.append([t.get_text() for legend in fig.legends for t in legend.get_texts()])
+        return original(fig, path)
 
     with pytest.MonkeyPatch.context() as patch, warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # e.g. a glyph missing from the font
-        patch.setattr(Figure, "savefig", keep)
+        patch.setattr(trajectory, "save_png", keep)
         plot_joint_angles(result, task, tmp_path / "q.png", compare=compare, label="m$")
         plot_torques(result, task, tmp_path / "tau.png")
     assert (tmp_path / "q.png").stat().st_size > 1000 and (tmp_path / "tau.png").exists()
-    legend = [t.get_text() for t in drawn[0].legends[0].get_texts()]
+    legend = legends[0]
     # Every series is in the legend (one starting with "_" was dropped), each name as written.
     assert len(legend) == 2 * (1 + len(compare)) + 1
     for name in task.robot.joint_names:
-        assert any(text.replace("\\$", "$").lstrip("\u200b").startswith(name) for text in legend)
+        assert any(text.replace("\\$", "$").lstrip("\u200b").startswith(name) for text in legend), (
+            name,
+            legend,
+        )
 
 
 def test_the_animation_title_and_heatmaps_draw_names_literally(tmp_path):

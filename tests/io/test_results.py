@@ -105,16 +105,17 @@ def test_objective_is_the_weighted_sum_of_the_cost_terms(directory):
 
 def test_trajectory_csv_is_a_uniform_grid_of_the_solution(directory, run):
     header, rows = _read_csv(directory / "trajectory.csv")
+    # SI units in brackets; the torques named as in nodes.csv and solution.json (tau_*).
     assert header == [
-        "time",
-        "q_joint1",
-        "q_joint2",
-        "qd_joint1",
-        "qd_joint2",
-        "u_joint1",
-        "u_joint2",
-        "theta0",
-        "w0_z",
+        "time [s]",
+        "q_joint1 [rad]",
+        "q_joint2 [rad]",
+        "qd_joint1 [rad/s]",
+        "qd_joint2 [rad/s]",
+        "tau_joint1 [N m]",
+        "tau_joint2 [N m]",
+        "theta0 [rad]",
+        "w0_z [rad/s]",
     ]
     table = np.array(rows, dtype=float)
     phase = run.result.phase()
@@ -136,7 +137,22 @@ def test_trajectory_csv_is_a_uniform_grid_of_the_solution(directory, run):
 def test_nodes_csv_rows_are_the_collocation_points(directory, run):
     header, rows = _read_csv(directory / "nodes.csv")
     phase = run.result.phase()
-    assert header == ["kind", "interval", "time", *phase.state_names, *phase.control_names]
+    assert header == [
+        "kind",
+        "interval",
+        "time [s]",
+        "q_joint1 [rad]",
+        "q_joint2 [rad]",
+        "qd_joint1 [rad/s]",
+        "qd_joint2 [rad/s]",
+        "tau_joint1 [N m]",
+        "tau_joint2 [N m]",
+    ]
+    # The bare names are the problem's (and solution.json's) names of its variables.
+    names = [column.split(" [")[0] for column in header[3:]]
+    assert names == [*phase.state_names, *phase.control_names]
+    solution = json.loads((directory / "solution.json").read_text(encoding="utf-8"))
+    assert names == solution["state_names"] + solution["control_names"]
     data = json.loads((directory / "summary.json").read_text(encoding="utf-8"))
     nodes = [r for r in rows if r[0] == "node"]
     ends = [r for r in rows if r[0] == "end"]
@@ -263,3 +279,148 @@ def test_nodes_csv_intervals_on_a_multi_interval_mesh(tmp_path, scheme):
     ends = [int(r[1]) for r in rows if r[0] == "end"]
     # Radau: only tf is not a node; Gauss: every interval's start and tf.
     assert ends == ([2] if scheme == "radau" else [0, 1, 2, 2])
+
+
+def test_units_of_prismatic_joints_and_of_the_quaternion():
+    from types import SimpleNamespace
+
+    from freefloat.io.results import joint_units, state_units
+    from freefloat.models import Body, FreeFloatingRobot, Joint
+
+    inertia = np.eye(3)
+    bodies = [Body(name, 1.0, np.zeros(3), 0.1 * inertia) for name in ("a", "b")]
+    robot = FreeFloatingRobot.from_parts(
+        [Body("base", 10.0, np.zeros(3), inertia), *bodies],
+        [Joint("turn", "revolute", "base", "a"), Joint("slide", "prismatic", "a", "b")],
+    )
+    run = SimpleNamespace(robot=robot)
+    assert joint_units(run) == (["rad", "m"], ["rad/s", "m/s"], ["N m", "N"])
+    names = ["q_turn", "q_slide", "qd_turn", "qd_slide", "e0_x", "e0_y", "e0_z", "n0"]
+    assert state_units(run, names) == ["rad", "m", "rad/s", "m/s", "-", "-", "-", "-"]
+    assert state_units(run, [*names[:4], "theta0"])[-1] == "rad"
+
+
+# -- the drawing split in two processes (freefloat.outputs.in_two) -------------------------------
+
+
+def test_in_two_runs_the_second_half_in_a_child(monkeypatch):
+    import os
+
+    from freefloat import outputs
+
+    monkeypatch.setattr(outputs, "can_fork", lambda: True)
+    parent = os.getpid()
+    mine, theirs = outputs.in_two(os.getpid, lambda: {"pid": os.getpid(), "path": Path("x")})
+    assert mine == parent
+    assert theirs["pid"] != parent and theirs["path"] == Path("x")  # pickled back
+
+
+def test_in_two_redoes_here_what_the_child_failed(monkeypatch):
+    import os
+
+    from freefloat import outputs
+
+    monkeypatch.setattr(outputs, "can_fork", lambda: True)
+    parent = os.getpid()
+
+    def there() -> str:
+        if os.getpid() != parent:
+            raise OSError(28, "No space left on device")  # in the child only
+        return "drawn here"
+
+    assert outputs.in_two(lambda: 1, there) == (1, "drawn here")
+
+
+def test_in_two_stops_the_child_when_this_half_fails(monkeypatch, tmp_path):
+    import time
+
+    from freefloat import outputs
+
+    monkeypatch.setattr(outputs, "can_fork", lambda: True)
+
+    def here() -> None:
+        raise KeyboardInterrupt  # Ctrl-C while drawing
+
+    def there() -> None:
+        time.sleep(20)
+        (tmp_path / "late").write_text("the child ran on", encoding="utf-8")
+
+    start = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        outputs.in_two(here, there)
+    assert time.perf_counter() - start < 10
+    assert not (tmp_path / "late").exists()
+
+
+def test_can_fork_follows_the_switch_and_never_forks_from_a_thread(monkeypatch):
+    import threading
+
+    from freefloat import outputs
+
+    monkeypatch.delenv("FREEFLOAT_FIGURE_HELPER", raising=False)
+    assert not outputs.can_fork()  # off unless asked for: it did not pay on 2 shared cores
+    monkeypatch.setenv("FREEFLOAT_FIGURE_HELPER", "off")
+    assert not outputs.can_fork()
+    monkeypatch.setenv("FREEFLOAT_FIGURE_HELPER", "on")
+    seen = []
+    worker = threading.Thread(target=lambda: seen.append(outputs.can_fork()))
+    worker.start()
+    worker.join()
+    assert seen == [False]
+
+
+SAME_FILES = r"""
+import hashlib, json, sys
+from pathlib import Path
+import os
+from freefloat.io.config import load_config
+from freefloat.io.run import run_config
+from freefloat.outputs import can_fork, write_results
+run = run_config(load_config(sys.argv[1]))
+os.environ["FREEFLOAT_FIGURE_HELPER"] = sys.argv[3]
+two_cpus = sys.platform == "linux" and len(os.sched_getaffinity(0)) >= 2
+assert can_fork() == (sys.argv[3] == "on" and two_cpus)
+files = write_results(Path(sys.argv[2]), run)
+print(json.dumps({k: hashlib.sha256(p.read_bytes()).hexdigest() for k, p in files.items()
+                  if p.suffix in (".png", ".gif")}))
+"""
+
+
+def test_the_helper_process_draws_the_same_files(tmp_path):
+    # A fresh interpreter (one thread, as on the command line), once with the helper and once
+    # without: the same figures and GIF, byte for byte, and a results directory that verifies.
+    import subprocess
+    import sys
+
+    hashes = {}
+    for switch in ("on", "off"):
+        done = subprocess.run(
+            [sys.executable, "-c", SAME_FILES, str(EXAMPLE), str(tmp_path / switch), switch],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        hashes[switch] = json.loads(done.stdout.strip().splitlines()[-1])
+    assert hashes["on"] == hashes["off"]
+    assert {"animation", "mesh_history", "torques", "base_attitude"} <= set(hashes["on"])
+    assert verify_directory(tmp_path / "on").agrees
+
+
+def test_a_helper_that_never_answers_is_given_up():
+    import os
+    import time
+
+    from freefloat.outputs import _read_until_closed
+
+    read, write = os.pipe()
+    try:
+        os.write(write, b"partial")
+        assert _read_until_closed(read, time.monotonic() + 0.2) is None  # writer still open
+        os.close(write)
+        write = -1
+        assert _read_until_closed(read, time.monotonic() + 5) == b""  # the rest, then closed
+    finally:
+        os.close(read)
+        if write >= 0:
+            os.close(write)

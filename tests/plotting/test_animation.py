@@ -102,3 +102,16 @@ def test_bad_frame_counts(planar_case, tmp_path, frames):
     with pytest.raises(ProblemDefinitionError, match="frames"):
         animate(result, task, tmp_path / "x.gif", frames=frames)
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_default_gif_has_a_time_stamp_and_one_palette(planar_case, tmp_path):
+    task, result = planar_case
+    path = animate(result, task, tmp_path / "robot.gif")
+    with Image.open(path) as gif:
+        assert gif.n_frames == 60
+    frames = frames_of(path)
+    # The stamp "t = ... s / ... s" (written by Pillow) changes in the top-left corner.
+    corner = (0, 0, 200, 25)
+    assert ImageChops.difference(frames[0].crop(corner), frames[-1].crop(corner)).getbbox()
+    colours = {c for frame in frames[::15] for _, c in frame.getcolors(maxcolors=4096) or []}
+    assert len(colours) <= 64

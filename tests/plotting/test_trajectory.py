@@ -194,3 +194,173 @@ def test_importing_plotting_does_not_import_matplotlib():
     code = "import sys, freefloat.plotting; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# -- what the figures say: scales, units, conventions, names -------------------------------------
+
+
+@pytest.fixture()
+def drawn(monkeypatch):
+    """The figures the plotting functions write, kept by file name (still written too)."""
+    from freefloat.plotting import _style, mesh_history, trajectory
+
+    figures_by_name = {}
+    save = _style.save_png
+
+    def keep(fig, path):
+        figures_by_name[Path(path).name] = fig
+        return save(fig, path)
+
+    for module in (trajectory, mesh_history):
+        monkeypatch.setattr(module, "save_png", keep)
+    monkeypatch.setattr(_style, "_recycle", lambda fig: None)  # keep them as drawn
+    return figures_by_name
+
+
+def _texts(fig) -> list:
+    from matplotlib.text import Text
+
+    return [t for t in fig.findobj(Text) if t.get_text()]
+
+
+def test_torque_axis_fits_the_data_and_names_the_far_bounds(planar_case, tmp_path, drawn):
+    # A real arm's limits (hundreds of N m) drawn on torques of a few N m flatten the curves:
+    # far bounds are left out of the axis and named in the title, with the nearest one.
+    task, result, _, _ = planar_case
+    plot_torques(result, task, tmp_path / "t.png", bounds=([-320.0, -176.0], [320.0, 176.0]))
+    ax = drawn["t.png"].axes[0]
+    u = result.phase(0).controls
+    low, high = ax.get_ylim()
+    span = float(u.max() - u.min())
+    assert low > u.min() - 0.3 * span and high < u.max() + 0.3 * span
+    horizontal = [line for line in ax.get_lines() if line.get_label() == "bounds"]
+    assert horizontal == []
+    title = ax.get_title()
+    assert "4 bounds beyond the data not drawn" in title
+    assert title.endswith("nearest: \u2212176 N m (joint2, lower)")
+    assert ax.get_ylabel() == "joint torque \u03c4 (N m)"
+
+
+def test_bounds_near_the_data_are_drawn(planar_case, tmp_path, drawn):
+    # The seed's rate bound of 1 rad/s is 25 % above the largest rate: drawn, the lower one
+    # (-1, as far again below zero) is not.
+    task, result, _, _ = planar_case
+    plot_joint_rates(result, task, tmp_path / "r.png")
+    ax = drawn["r.png"].axes[0]
+    drawn_bounds = {
+        round(float(line.get_ydata()[0]), 9)
+        for line in ax.get_lines()
+        if line.get_linestyle() == "--" and np.allclose(line.get_xdata(), [0, 1])
+    }
+    assert drawn_bounds == {1.0}
+    assert "bounds beyond the data not drawn; nearest: \u22121 rad/s" in ax.get_title()
+
+
+def test_attitude_is_in_radians_with_its_convention(planar_case, spatial_case, tmp_path, drawn):
+    task, result, _, sim = planar_case
+    plot_base_attitude(result, task, sim, tmp_path / "planar.png")
+    ax = drawn["planar.png"].axes[0]
+    assert ax.get_ylabel() == "base attitude (rad)"
+    motion = base_motion(result, task, sim)
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), motion.attitude[:, 0])
+    assert "about z" in ax.get_title()
+    spatial_task, spatial_result = spatial_case
+    plot_base_attitude(spatial_result, spatial_task, None, tmp_path / "spatial.png")
+    title = drawn["spatial.png"].axes[0].get_title()
+    assert "extrinsic x-y-z" in title and "Rz(yaw) Ry(pitch) Rx(roll)" in title
+    labels = [line.get_label() for line in drawn["spatial.png"].axes[0].get_lines()]
+    assert labels[:3] == ["roll (x)", "pitch (y)", "yaw (z)"]
+
+
+def _renamed(robot, joint_names, name):
+    """``robot`` with its joints renamed (names a URDF may well use)."""
+    import dataclasses
+
+    from freefloat.models import FreeFloatingRobot
+
+    tree = robot.tree
+    renamed = {j.name: new for j, new in zip(tree.joints, joint_names, strict=True)}
+    joints = [dataclasses.replace(j, name=renamed[j.name]) for j in tree.joints]
+    return FreeFloatingRobot.from_parts(
+        tree.bodies,
+        joints,
+        tree.frames,
+        planar=robot.planar,
+        name=name,
+        end_effectors=robot.end_effectors,
+    )
+
+
+def test_user_names_never_break_the_figure_text(tmp_path, drawn):
+    # Joint, robot and method names are data: "$\x$" is a mathtext error, "a_1$, b_2$" a
+    # subscript, "_x" a label the legend hides. All of them must be drawn as written.
+    from freefloat.plotting import animate
+    from freefloat.plotting.mesh_history import plot_mesh_history
+
+    names = ["$\\x$", "_j$2"]
+    task = seed_task(_renamed(seed_robot(), names, "arm_$1$"))
+    result = ff.solve(task.problem(), ff.Mesh.uniform(2, 8))
+    assert result.success
+    out = figures(result, task, None, tmp_path, tolerance=1e-3, label="my_$method$")
+    plot_mesh_history(result, tmp_path / "mesh_history.png")
+    animate(result, task, tmp_path / "robot.gif", frames=4)
+    assert set(out) == set(FIGURE_FILES)
+    for name, fig in drawn.items():
+        for text in _texts(fig):
+            assert not text._preprocess_math(text.get_text())[1], (name, text.get_text())
+    legend = drawn["joint_angles.png"].legends[0]
+    shown = [text._preprocess_math(t.get_text())[0] for t in legend.get_texts()]
+    assert shown[:2] == ["$\\x$", "\u200b_j$2"]  # literal, and kept (zero-width space first)
+
+
+def test_no_figure_uses_mathtext(planar_case, tmp_path, drawn):
+    # Unicode symbols (q\u0307, \u03c4, \u03b8\u2080, 10\u207b\u2075) instead of $...$: the
+    # mathtext parser costs a tenth of a second to build.
+    task, result, gpm, sim = planar_case
+    figures(result, task, sim, tmp_path, tolerance=1e-3, compare={"GPM": gpm})
+    for name, fig in drawn.items():
+        for text in _texts(fig):
+            assert not text._preprocess_math(text.get_text())[1], (name, text.get_text())
+    errors = drawn["angle_errors.png"].axes[0]
+    ticks = [t.get_text() for t in errors.get_yticklabels() if t.get_text()]
+    assert ticks and all(t.startswith("10") or "\u00d710" in t for t in ticks)
+
+
+def test_power_of_ten_labels():
+    from freefloat.plotting._style import power_of_ten
+
+    assert power_of_ten(1e-5) == "10\u207b\u2075"
+    assert power_of_ten(1.0) == "10\u2070"
+    assert power_of_ten(2e-12) == "2\u00d710\u207b\u00b9\u00b2"
+    assert power_of_ten(500.0) == "5\u00d710\u00b2"
+    assert power_of_ten(0.0) == "" and power_of_ten(float("nan")) == ""
+
+
+def test_figures_draws_the_figures_asked_for(planar_case, tmp_path):
+    task, result, _, sim = planar_case
+    out = figures(result, task, sim, tmp_path, names=["torques", "joint_angles"])
+    assert list(out) == ["joint_angles", "torques"]  # in the order of FIGURE_FILES
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["joint_angles.png", "torques.png"]
+    for bad in (["torque"], "torques"):
+        with pytest.raises(ProblemDefinitionError, match="figures: names"):
+            figures(result, task, sim, tmp_path, names=bad)
+
+
+def test_a_recycled_figure_draws_the_same_pixels(planar_case, tmp_path):
+    # save_png keeps the figure it wrote for the next one (its axes and ticks are a fifth of
+    # the time): what it draws next must not show that it was used before.
+    from freefloat.plotting import _style
+
+    task, result, gpm, sim = planar_case
+    names = ["angle_errors", "joint_rates", "torques", "base_attitude", "joint_angles"]
+
+    def draw(folder: Path, *, fresh: bool) -> dict[str, bytes]:
+        out = {}
+        for name in names:
+            if fresh:
+                _style._SPARE.figure = None
+            path = figures(result, task, sim, folder, 1e-3, names=[name], compare={"GPM": gpm})
+            out[name] = path[name].read_bytes()
+        return out
+
+    assert draw(tmp_path / "recycled", fresh=False) == draw(tmp_path / "fresh", fresh=True)

@@ -37,7 +37,7 @@ SUMMARY_ROWS: dict[str, tuple[str, str]] = {
     "robot": ("Robot", ""),
     "objective": ("Objective J = αJ1 + βJ2 + γJ3", ""),
     "J1": ("J1 = tf − t0 (time)", "s"),
-    "J2": ("J2 = ∫ uᵀu dt (effort)", "N² m² s"),
+    "J2": ("J2 = ∫ τᵀτ dt (effort)", "N² m² s"),
     "J3": ("J3 = ∫ ω0ᵀω0 dt (base disturbance)", "rad²/s"),
     "final_time": ("Final time tf", "s"),
     "base_rotation": ("Base rotation at tf", "rad"),
@@ -67,9 +67,18 @@ CAPTIONS: dict[str, str] = {
         "Joint rate error at each collocation point against the same simulation "
         "(cf. the paper's Fig. 6)."
     ),
-    "torques": "Joint torques: control polynomial of each mesh interval, node values, bounds.",
-    "base_attitude": "Base attitude disturbed by the arm motion.",
-    "mesh_history": "Mesh refinement history.",
+    "torques": (
+        "Joint torques τ: control polynomial of each mesh interval, node values, and the "
+        "bounds that lie near the data (the others are named in the title)."
+    ),
+    "base_attitude": (
+        "Base attitude disturbed by the arm motion, in rad (spatial: roll, pitch, yaw, the "
+        "extrinsic x-y-z Euler angles, and the rotation angle from the start)."
+    ),
+    "mesh_history": (
+        "Mesh refinement history: one row per mesh iteration, each interval coloured by its "
+        "number of collocation points."
+    ),
 }
 
 _MIME = (

@@ -4,9 +4,16 @@ Files (every one written atomically, so a failed or interrupted run keeps what i
 
 * ``summary.json``: status, objective, final time, J1 J2 J3, mesh iterations, collocation
   points, max mesh error, max simulation error, wall time, method, versions, resolved config;
-* ``trajectory.csv``: a dense uniform time grid: time, q, qd, u, base attitude, base angular
+* ``trajectory.csv``: a dense uniform time grid: time, q, qd, tau, base attitude, base angular
   velocity;
 * ``nodes.csv``: the collocation solution at its state points and nodes, with their interval;
+
+The CSV headers carry each column's unit in brackets, ``q_joint1 [rad]``, ``tau_joint1 [N m]``
+(SI; a prismatic joint's are m, m/s and N; a quaternion component's ``[-]``), and name each
+column as the problem names its variable: the joint torques are ``tau_*`` in both files, as in
+``solution.json`` and the figures. Every base angle is in rad, as ``base_rotation`` in
+``summary.json`` and the attitude figure. A reader that wants the bare names splits on
+``" ["``.
 * ``solution.json``: what ``freefloat verify`` needs to rebuild the solution (mesh, scheme,
   values at the state points and nodes);
 * ``mesh_history.json``: one entry per mesh iteration;
@@ -121,6 +128,33 @@ def dense_trajectory(run: Run, points: int = DENSE_POINTS) -> dict[str, np.ndarr
     }
 
 
+def joint_units(run: Run) -> tuple[list[str], list[str], list[str]]:
+    """Units of each joint's position, rate and effort: rad, rad/s, N m (prismatic: m, m/s, N)."""
+    kinds = [joint.kind for joint in run.robot.tree.joints]
+    prismatic = [kind == "prismatic" for kind in kinds]
+    return (
+        ["m" if p else "rad" for p in prismatic],
+        ["m/s" if p else "rad/s" for p in prismatic],
+        ["N" if p else "N m" for p in prismatic],
+    )
+
+
+def _attitude_unit(name: str) -> str:
+    # theta0 is an angle; the quaternion's components (e0_*, n0) are pure numbers.
+    return "rad" if name.startswith("theta") else "-"
+
+
+def _with_unit(name: str, unit: str) -> str:
+    return f"{name} [{unit}]"
+
+
+def state_units(run: Run, names: list[str] | tuple[str, ...]) -> list[str]:
+    """The unit of each of the task's states: joint positions, joint rates, then the attitude."""
+    q, qd, _ = joint_units(run)
+    n = len(q)
+    return [*q, *qd, *(_attitude_unit(name) for name in names[2 * n :])][: len(names)]
+
+
 def _csv(header: list[str], rows: np.ndarray) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -148,29 +182,38 @@ def write_data(directory: Path, run: Run) -> dict[str, Path]:
             else (["theta0"] if run.robot.planar else ["e0_x", "e0_y", "e0_z", "n0"])
         )
         omega_names = ["w0_z"] if run.robot.planar else ["w0_x", "w0_y", "w0_z"]
+        q_units, qd_units, tau_units = joint_units(run)
         header = (
-            ["time"]
-            + [f"q_{j}" for j in labels]
-            + [f"qd_{j}" for j in labels]
-            + [f"u_{j}" for j in labels]
-            + att_names
-            + omega_names
+            [_with_unit("time", "s")]
+            + [_with_unit(f"q_{j}", u) for j, u in zip(labels, q_units, strict=True)]
+            + [_with_unit(f"qd_{j}", u) for j, u in zip(labels, qd_units, strict=True)]
+            + [_with_unit(f"tau_{j}", u) for j, u in zip(labels, tau_units, strict=True)]
+            + [_with_unit(a, _attitude_unit(a)) for a in att_names]
+            + [_with_unit(w, "rad/s") for w in omega_names]
         )
         table = np.column_stack(
             [traj["time"], traj["q"], traj["qd"], traj["u"], traj["attitude"], traj["omega"]]
         )
         files["trajectory"] = write_text(directory / "trajectory.csv", _csv(header, table))
-        files["nodes"] = write_text(directory / "nodes.csv", _nodes_csv(phase))
+        files["nodes"] = write_text(directory / "nodes.csv", _nodes_csv(phase, run))
         files["solution"] = write_json(directory / "solution.json", solution_data(run))
     files["summary"] = write_json(directory / "summary.json", summary(run))
     return files
 
 
-def _nodes_csv(phase) -> str:
+def _nodes_csv(phase, run: Run) -> str:
     """State points with their interval, and the control where the point is a node."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["kind", "interval", "time", *phase.state_names, *phase.control_names])
+    states = [
+        _with_unit(name, unit)
+        for name, unit in zip(phase.state_names, state_units(run, phase.state_names), strict=True)
+    ]
+    tau_units = joint_units(run)[2]
+    controls = [
+        _with_unit(name, unit) for name, unit in zip(phase.control_names, tau_units, strict=True)
+    ]
+    writer.writerow(["kind", "interval", _with_unit("time", "s"), *states, *controls])
     disc = phase.discretisation
     node_of_point = {int(p): i for i, p in enumerate(disc.node_state_points)}
     # From the discretisation's numbering, not from the times: a Radau node on a breakpoint

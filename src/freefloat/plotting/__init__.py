@@ -10,8 +10,14 @@ and safe on a machine without a display.
 * :mod:`~freefloat.plotting.animation`: :func:`animate`, a GIF of the robot and its base.
 * :mod:`~freefloat.plotting.mesh_history`: :func:`plot_mesh_history` (interval boundaries
   and degrees per mesh iteration) and :func:`plot_interval_errors` (estimated error per interval).
+* :func:`prepare`: import matplotlib and load its font ahead of drawing (before a fork).
+
+The figures have no layout engine (the margins are measured once, see
+:func:`~freefloat.plotting._style.arrange`), no mathtext (unicode symbols instead) and are written
+as RGB PNG by Pillow: about a third of the time constrained layout and ``savefig`` took.
 """
 
+from freefloat.plotting._style import prepare
 from freefloat.plotting.animation import animate
 from freefloat.plotting.mesh_history import plot_interval_errors, plot_mesh_history
 from freefloat.plotting.trajectory import (
@@ -37,4 +43,5 @@ __all__ = [
     "plot_mesh_history",
     "plot_rate_errors",
     "plot_torques",
+    "prepare",
 ]

@@ -8,14 +8,18 @@ from the zero-momentum base angular velocity, see
 joint positions. Planar robots are drawn in their plane; spatial robots as two orthographic
 projections (x-y and x-z). The limits are fixed over all frames and both axes share one scale.
 
-Frames are rendered with matplotlib's Agg canvas (the static part once, the moving artists
-blitted on it) and written with Pillow, with one palette for all frames computed from a strip
-of frames spread over the motion; ~80 frames make a GIF of a few hundred kilobytes.
+Frames are rendered with matplotlib's Agg canvas: the static part (axes, ticks, labels, the
+end-effector path) once, without a layout engine, then per frame only the moving artists
+blitted on it (all links one line, so a 7-joint arm costs what a 2-link one does), with the
+time stamp written by Pillow (matplotlib's text layout was a third of a frame). Pillow writes
+the GIF, with one palette for all frames computed from a few frames spread over the motion;
+~60 frames make a GIF of a few hundred kilobytes.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +33,14 @@ from freefloat.plotting.trajectory import base_motion
 _OVERSAMPLE = 8  # attitude quadrature points per frame interval
 _PIXELS = 480  # frame width (and height for planar robots)
 _MAX_FRAMES = 400
+_COLOURS = 64  # of the GIF's one palette: flat colours and antialiased edges need no more
 
 
 def animate(
     result: ResultLike,
     task: Any,
     path: str | os.PathLike,
-    frames: int = 80,
+    frames: int = 60,
     *,
     duration: float | None = None,
 ) -> Path:
@@ -49,8 +54,9 @@ def animate(
     path : path-like
         GIF file to write (atomically).
     frames : int
-        Number of frames, uniform in time from ``t0`` to ``tf`` (2 to 400). 60 to 100 keep the
-        file well under 2 MB.
+        Number of frames, uniform in time from ``t0`` to ``tf`` (2 to 400). The default, 60,
+        plays a 5 s motion at 12 frames per second; up to 100 keep the file well under 2 MB.
+        The time to write the GIF is about proportional to it.
     duration : float, optional
         Playback length in seconds. Default: real time, clipped to 3-12 s. The last frame is held
         one extra second.
@@ -60,10 +66,10 @@ def animate(
     Path
     """
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer):
-        raise ProblemDefinitionError(describe("frames", "an integer", frames, "e.g. frames=80."))
+        raise ProblemDefinitionError(describe("frames", "an integer", frames, "e.g. frames=60."))
     if not 2 <= frames <= _MAX_FRAMES:
         raise ProblemDefinitionError(
-            describe("frames", f"between 2 and {_MAX_FRAMES}", frames, "e.g. frames=80.")
+            describe("frames", f"between 2 and {_MAX_FRAMES}", frames, "e.g. frames=60.")
         )
     phase = phase_of(result)
     robot = task.robot
@@ -79,17 +85,24 @@ def animate(
         )
     # GIF delays are in units of 10 ms; browsers treat delays under 20 ms as 100 ms.
     delay = max(20, round(1000 * seconds / frames / 10) * 10)
-    images = _render(scene, time, robot, phase.tf)
+    frame = _render(scene, time, robot, phase.tf)
     from PIL import Image
 
     # One palette for all frames, from a strip of frames spread over the motion (so that every
-    # colour that ever appears, e.g. the end-effector path in full, has an entry).
-    sample = [*images[:: max(1, len(images) // 8)], images[-1]]
+    # colour that ever appears, e.g. the end-effector path in full, has an entry). Five frames
+    # hold every colour drawn (the moving artists have few). Fast octree: a tenth of the time
+    # of median cut here, and closer to the frames (mean error 1.1 against 2.6 of 255).
+    picks = sorted({round(i * (len(time) - 1) / 4) for i in range(5)})
+    sample = [frame(k) for k in picks]
     strip = Image.new("RGB", (sample[0].width, sample[0].height * len(sample)), "white")
     for i, im in enumerate(sample):
         strip.paste(im, (0, i * im.height))
-    palette = strip.quantize(colors=128)
-    indexed = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    palette = strip.quantize(colors=_COLOURS, method=Image.Quantize.FASTOCTREE)
+    # Each frame indexed as soon as it is drawn: 60 RGB frames held until the end were 40 MB
+    # more to allocate and fault in (a third of the GIF's time in a fresh process).
+    indexed = [
+        frame(k).quantize(palette=palette, dither=Image.Dither.NONE) for k in range(len(time))
+    ]
     delays = [delay] * len(indexed)
     delays[-1] += 1000
     target = Path(path)
@@ -102,6 +115,10 @@ def animate(
             duration=delays,
             loop=0,
             disposal=1,
+            # Pillow's optimize gives every frame a palette of its own, which then makes it
+            # compare frames in RGBA: three quarters of the time to write, for a file about
+            # half the size (a few hundred kB either way).
+            optimize=False,
         )
     return target
 
@@ -162,21 +179,27 @@ class _Scene:
 
 
 def _base_box(robot: Any, attitude: np.ndarray, base_pos: np.ndarray) -> np.ndarray:
-    """Corners of the base drawn as a square (planar) or cube (spatial) about the base CoM.
+    """Corners of the base drawn as a rectangle (planar) or box (spatial).
 
-    The half-size reaches the farthest joint mounted on the base (the seed robot's joint 1 sits on
-    the base edge, ``b0`` from its CoM); a base without joints gets 0.25 m.
+    A robot with a ``base_size`` (a satellite bus) is drawn as that box about its base frame
+    origin. Otherwise a square or cube about the base CoM whose half-size reaches the farthest
+    joint mounted on the base (the seed robot's joint 1 sits on the base edge, ``b0`` from its
+    CoM); a base without joints gets 0.25 m.
     """
     tree = robot.tree
     base = tree.bodies[tree.base]
-    mounts = [
-        j.placement.translation - base.com
-        for j, p in zip(tree.joints, tree.parent_body, strict=True)
-        if p == tree.base
-    ]
     d = robot.position_dim
-    reach = max(float(np.max(np.abs(m[:d]))) for m in mounts) if mounts else 0.25
-    half = reach if reach > 1e-6 else 0.25
+    size = robot.base_size
+    if size is not None:
+        half, centre = np.asarray(size, dtype=float)[:d] / 2, np.zeros(d)
+    else:
+        mounts = [
+            j.placement.translation - base.com
+            for j, p in zip(tree.joints, tree.parent_body, strict=True)
+            if p == tree.base
+        ]
+        reach = max(float(np.max(np.abs(m[:d]))) for m in mounts) if mounts else 0.25
+        half, centre = np.full(d, reach if reach > 1e-6 else 0.25), base.com[:d]
     if d == 2:
         corners = half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]], dtype=float)
     else:
@@ -191,7 +214,7 @@ def _base_box(robot: Any, attitude: np.ndarray, base_pos: np.ndarray) -> np.ndar
 
         # Same convention as the models room: [e_x, e_y, e_z, n], base to world.
         rotations = Rotation.from_quat(attitude).as_matrix()
-    centres = base_pos + np.einsum("kij,j->ki", rotations, base.com[:d])
+    centres = base_pos + np.einsum("kij,j->ki", rotations, centre)
     return centres[:, None, :] + np.einsum("kij,cj->kci", rotations, corners)
 
 
@@ -199,16 +222,26 @@ def _base_box(robot: Any, attitude: np.ndarray, base_pos: np.ndarray) -> np.ndar
 _CUBE_EDGES = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
 
 
-def _render(scene: _Scene, time: np.ndarray, robot: Any, tf: float) -> list:
-    """Draw every frame; return them as RGB Pillow images."""
+def _render(scene: _Scene, time: np.ndarray, robot: Any, tf: float) -> Callable[[int], Any]:
+    """Set up the figure and its static part; return ``frame(k)``, frame ``k`` as RGB image."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from PIL import Image
+    from PIL import Image, ImageDraw
 
     views = [(0, 1)] if scene.planar else [(0, 1), (0, 2)]
-    width = _PIXELS / 100 * (1 if scene.planar else 1.6)
-    fig = Figure(figsize=(width, _PIXELS / 100), dpi=100, layout="constrained")
+    width, height = _PIXELS / 100 * (1 if scene.planar else 1.6), _PIXELS / 100
+    fig = Figure(figsize=(width, height), dpi=100)
     canvas = FigureCanvasAgg(fig)
+    # Fixed margins (inches) for the fonts below: 7 pt ticks, 8 pt labels and titles; the
+    # equal-aspect axes then shrink to squares inside them.
+    top = 0.32 + (0.0 if scene.planar else 0.2)
+    fig.subplots_adjust(
+        left=0.62 / width,
+        right=1 - 0.12 / width,
+        bottom=0.45 / height,
+        top=1 - top / height,
+        wspace=0.25,
+    )
     axes = fig.subplots(1, len(views), squeeze=False)[0]
     drawers = []
     for ax, view in zip(axes, views, strict=True):
@@ -224,25 +257,40 @@ def _render(scene: _Scene, time: np.ndarray, robot: Any, tf: float) -> list:
         if not scene.planar:
             ax.set_title(f"{names[view[0]]}-{names[view[1]]} projection", fontsize=8)
         drawers.append(_ViewArtists(ax, scene, view))
-    stamp = fig.text(0.02, 0.975, "", fontsize=9, va="top", family="monospace", animated=True)
-    fig.suptitle(plain_text(robot.name), fontsize=9, x=0.98, ha="right")
+    fig.suptitle(plain_text(robot.name), fontsize=9, x=0.98, y=0.985, ha="right", va="top")
     # Blitting: draw the static part (axes, ticks, the end-effector path) once, then per frame
     # restore it and draw only the moving artists. Text layout is most of a full redraw.
     canvas.draw()
-    fig.set_layout_engine("none")
     background = canvas.copy_from_bbox(fig.bbox)
-    images = []
-    for k, t in enumerate(time):
+    font = _stamp_font()
+    size = canvas.get_width_height()
+
+    def frame(k: int) -> Any:
         canvas.restore_region(background)
         for drawer in drawers:
             drawer.update(k)
             for artist in drawer.moving:
                 drawer.ax.draw_artist(artist)
-        stamp.set_text(f"t = {t:.2f} s / {tf:.2f} s")
-        fig.draw_artist(stamp)
-        rgba = np.asarray(canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[..., :3].copy()))
-    return images
+        pixels = np.asarray(canvas.buffer_rgba())
+        rgba = Image.frombuffer("RGBA", size, pixels, "raw", "RGBA", 0, 1)
+        image = rgba.convert("RGB")  # a copy: the canvas's buffer is drawn over next frame
+        stamp = f"t = {time[k]:.2f} s / {tf:.2f} s"
+        ImageDraw.Draw(image).text((0.02 * size[0], 0.015 * size[1]), stamp, fill=0, font=font)
+        return image
+
+    return frame
+
+
+def _stamp_font() -> Any:
+    """matplotlib's monospace font (DejaVu Sans Mono) at 9 pt and 100 dpi, for Pillow."""
+    from matplotlib import font_manager
+    from PIL import ImageFont
+
+    try:
+        path = font_manager.findfont(font_manager.FontProperties(family="monospace"))
+        return ImageFont.truetype(path, size=round(9 * 100 / 72))
+    except (OSError, ValueError):  # no TrueType support in this Pillow: its own bitmap font
+        return ImageFont.load_default()
 
 
 class _ViewArtists:
@@ -264,10 +312,8 @@ class _ViewArtists:
             ax.add_patch(self.base_fill)
         (self.base,) = ax.plot([], [], color="0.25", lw=1.4, **moving)
         (self.trace,) = ax.plot([], [], color=color(1), lw=1.2, **moving)
-        self.links = [
-            ax.plot([], [], color=color(0), lw=3.0, solid_capstyle="round", **moving)[0]
-            for _ in scene.edges
-        ]
+        # Every link in one line, the segments apart by NaNs: one artist to draw per frame.
+        (self.links,) = ax.plot([], [], color=color(0), lw=3.0, solid_capstyle="round", **moving)
         (self.joints,) = ax.plot([], [], "o", color="k", ms=4.5, mfc="white", mew=1.2, **moving)
         (self.ee,) = ax.plot([], [], "o", color=color(3), ms=6, **moving)
         # Legend proxies: the animated artists are not drawn with the static background.
@@ -276,7 +322,7 @@ class _ViewArtists:
         ax.plot([], [], color=color(1), lw=1.2, label="end-effector path")
         ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
         self.moving = [self.base_fill] if self.base_fill is not None else []
-        self.moving += [self.base, self.trace, *self.links, self.joints, self.ee, self.com]
+        self.moving += [self.base, self.trace, self.links, self.joints, self.ee, self.com]
 
     def update(self, k: int) -> None:
         s, v = self.scene, self.view
@@ -291,8 +337,11 @@ class _ViewArtists:
                 xs += [box[a, 0], box[b, 0], np.nan]
                 ys += [box[a, 1], box[b, 1], np.nan]
             self.base.set_data(xs, ys)
-        for line, (start, end) in zip(self.links, s.edges, strict=True):
-            line.set_data([start[k, v[0]], end[k, v[0]]], [start[k, v[1]], end[k, v[1]]])
+        xs, ys = [], []
+        for start, end in s.edges:
+            xs += [start[k, v[0]], end[k, v[0]], np.nan]
+            ys += [start[k, v[1]], end[k, v[1]], np.nan]
+        self.links.set_data(xs, ys)
         non_base = [i for i in range(s.bodies.shape[1]) if i != s.base]
         joints = s.bodies[k][non_base][:, v] if non_base else np.zeros((0, 2))
         self.joints.set_data(joints[:, 0], joints[:, 1])

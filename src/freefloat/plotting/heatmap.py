@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
-from freefloat.plotting._style import DPI, save_png
+from freefloat.plotting._style import DPI, plain_text, save_png
 
 
 def _edges(centres: np.ndarray) -> np.ndarray:
@@ -43,6 +43,9 @@ def plot_heatmap(
     label: str = "value",
     title: str | None = None,
     cmap: str = "viridis",
+    unit: str | None = None,
+    xunit: str | None = None,
+    yunit: str | None = None,
 ) -> Path:
     """Draw ``values`` at the points ``(x, y)`` and write a PNG to ``path`` (atomically).
 
@@ -53,10 +56,15 @@ def plot_heatmap(
     path : str or PathLike
         The PNG file.
     xlabel, ylabel, label : str
-        Axis labels and the colour bar's label.
+        Axis labels and the colour bar's label (drawn literally: ``$`` and ``_`` are not
+        mathtext here).
     title : str, optional
     cmap : str
         A matplotlib colormap name.
+    unit, xunit, yunit : str, optional
+        Units of the values and of the two axes, written after their labels as ``label
+        (unit)``; the value unit also follows the largest and smallest value in the title.
+        Give them unless the labels carry the units already.
 
     Returns
     -------
@@ -86,6 +94,10 @@ def plot_heatmap(
         raise ProblemDefinitionError(
             describe("plot_heatmap: x, y", "finite coordinates", "NaN or inf", "drop those points.")
         )
+
+    def with_unit(text: str, of: str | None) -> str:
+        return plain_text(text) + (f" ({plain_text(of)})" if of else "")
+
     fig = Figure(figsize=(6.4, 5.0), dpi=DPI, layout="constrained")
     ax = fig.subplots()
     finite = vs[np.isfinite(vs)]
@@ -122,7 +134,7 @@ def plot_heatmap(
         ax.set_yticks(uy, [f"{v:.3g}" for v in uy])
         ax.set_xlim(ex[0], ex[-1])
         ax.set_ylim(ey[0], ey[-1])
-        fig.colorbar(mesh, ax=ax, label=label)
+        fig.colorbar(mesh, ax=ax, label=with_unit(label, unit))
     else:
         ok = np.isfinite(vs)
         dots = ax.scatter(xs[ok], ys[ok], c=vs[ok], cmap=colours, norm=norm, s=40)
@@ -130,11 +142,15 @@ def plot_heatmap(
             ax.scatter(xs[~ok], ys[~ok], marker="x", color="#606060", s=40, label="failed")
             ax.legend(fontsize=8, loc="best")
         ax.grid(True, alpha=0.3)
-        fig.colorbar(dots, ax=ax, label=label)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title, fontsize=10)
+        fig.colorbar(dots, ax=ax, label=with_unit(label, unit))
+    ax.set_xlabel(with_unit(xlabel, xunit))
+    ax.set_ylabel(with_unit(ylabel, yunit))
+    span = ""
+    if finite.size and unit:
+        span = f"values {finite.min():.3g} to {finite.max():.3g} {plain_text(unit)}"
+    heading = "\n".join(t for t in (plain_text(title) if title else "", span) if t)
+    if heading:
+        ax.set_title(heading, fontsize=10)
     return save_png(fig, path)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._solve import Result
-from freefloat.plotting._style import new_figure, save_png
+from freefloat.plotting._style import arrange, colorbar, log_y, new_figure, save_png
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -42,17 +42,22 @@ def _times(result: Result, phase: int, breakpoints) -> tuple[np.ndarray, str]:
     """Breakpoints in the phase's time when the final solution gives it, else normalised."""
     b = np.asarray(breakpoints, dtype=float)
     if result.solution is None:
-        return b, "normalised time s"
+        return b, _NORMALISED
     p = result.solution.phases[phase]
-    return p.t0 + (p.tf - p.t0) * b, "time t"
+    return p.t0 + (p.tf - p.t0) * b, "time t (s)"
+
+
+_NORMALISED = "normalised time (0 at t0, 1 at tf)"
 
 
 def mesh_history_figure(result: Result, phase: int = 0) -> Figure:
     """Interval boundaries and degrees of every mesh iteration, against time.
 
-    One row per mesh iteration (0 at the top): each interval is a bar from its start to its end,
-    coloured by its number of collocation points (the colour bar), with the boundaries drawn as
-    ticks. Times are the final solution's (a free final time is drawn at its final value).
+    One row per mesh iteration (0 at the top, its collocation points and intervals in total
+    beside its number): each interval is a bar from its start to its end, coloured by the
+    number of collocation points in that interval (the colour bar: points per interval, not
+    per mesh), with the boundaries drawn as ticks. Times are the final solution's (a free final
+    time is drawn at its final value).
     """
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
@@ -64,20 +69,30 @@ def mesh_history_figure(result: Result, phase: int = 0) -> Figure:
     norm = Normalize(vmin=min(degrees), vmax=max(max(degrees), min(degrees) + 1))
     cmap = colormaps["viridis"]
     fig, (ax,) = new_figure(1, height=max(2.4, 0.42 * len(rows) + 1.4))
-    label = "normalised time s"
+    label = _NORMALISED
     for row in rows:
         b, label = _times(result, phase, row.breakpoints[phase])
         y = row.iteration
         for k, n in enumerate(row.degrees[phase]):
             ax.barh(y, b[k + 1] - b[k], left=b[k], height=0.7, color=cmap(norm(n)), linewidth=0)
         ax.vlines(b, y - 0.38, y + 0.38, color="black", linewidth=0.5)
-        ax.text(b[-1], y, f"  {row.n_points} pts, {row.n_intervals} int.", va="center", fontsize=8)
     ax.set_ylim(len(rows) - 0.5, -0.5)
-    ax.set_yticks(range(len(rows)))
+    # The mesh's totals as tick labels: inside the layout, never over the bars.
+    ax.set_yticks(
+        range(len(rows)),
+        [f"{r.iteration}: {r.n_points} pts, {r.n_intervals} int." for r in rows],
+        fontsize=8,
+    )
     ax.set_ylabel("mesh iteration")
     ax.set_xlabel(label)
     ax.set_title(f"Mesh history ({result.status.value})", fontsize=10)
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="collocation points")
+    arrange(fig, [ax], legend=False, right=1.0)
+    colorbar(
+        fig,
+        ax,
+        ScalarMappable(norm=norm, cmap=cmap),
+        "collocation points per interval",
+    )
     return fig
 
 
@@ -101,7 +116,7 @@ def interval_errors_figure(
     from matplotlib import colormaps
 
     cmap = colormaps["plasma"]
-    label = "normalised time s"
+    label = _NORMALISED
     for i, row in enumerate(rows):
         b, label = _times(result, phase, row.breakpoints[phase])
         e = np.maximum(np.asarray(row.errors[phase], dtype=float), 1e-17)
@@ -110,12 +125,13 @@ def interval_errors_figure(
     tolerance = result.tolerance
     if tolerance is not None:
         ax.axhline(float(tolerance), color="black", linestyle="--", linewidth=1, label="tolerance")
-    ax.set_yscale("log")
+    log_y(ax)
     ax.set_xlabel(label)
     ax.set_ylabel("estimated error per interval")
     if rows:
         ax.legend(fontsize=7, ncol=2 if len(rows) > 6 else 1)
     ax.set_title("Error per interval", fontsize=10)
+    arrange(fig, [ax], legend=False)
     return fig
 
 

@@ -12,9 +12,15 @@ marker and line style.
   point (log scale), against an independent DOP853 simulation (:func:`freefloat.verify.simulate`):
   the paper's Figs 5 and 6.
 * :func:`plot_torques`: the control polynomials of each interval and the node values, with the
-  torque bounds dashed.
-* :func:`plot_base_attitude`: the base rotation caused by the arm motion (planar: the base angle;
-  spatial: roll, pitch, yaw and the rotation angle from the start), see :func:`base_motion`.
+  torque bounds dashed where they are near the data.
+* :func:`plot_base_attitude`: the base rotation caused by the arm motion, in rad (planar: the base
+  angle; spatial: roll, pitch, yaw and the rotation angle from the start), see
+  :func:`base_motion`.
+
+The y axes are scaled to the data: a bound (rate, torque) is drawn only when it lies within a
+quarter of the data's span from the data; the others are named in the title with the nearest
+one, so that a 320 N m limit does not flatten a 5 N m torque into a line. Every name from the
+user (joint, method) is drawn literally (:func:`~freefloat.plotting._style.plain_text`).
 * :func:`figures`: all of them into a directory, under stable file names (:data:`FIGURE_FILES`).
 """
 
@@ -22,7 +28,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +37,11 @@ import numpy as np
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.plotting._style import (
     ResultLike,
+    arrange,
     color,
     common_unit,
+    joint_unit,
+    log_y,
     method_style,
     new_figure,
     phase_of,
@@ -54,6 +63,7 @@ FIGURE_FILES: dict[str, str] = {
 """The figures :func:`figures` writes: key -> file name (stable: the report and docs use them)."""
 
 _DENSE = 600  # points per curve: smooth at figure resolution for polynomials of degree <~ 30
+_BOUND_REACH = 0.25  # a bound is drawn when within this fraction of the data's span from it
 
 
 # -- the figures ---------------------------------------------------------------------------------
@@ -97,7 +107,8 @@ def plot_joint_rates(
 ) -> Path:
     """Joint rates with the collocation (state) points marked: the paper's Fig. 4.
 
-    Same parameters as :func:`plot_joint_angles`; the rate bounds are drawn dashed when finite.
+    Same parameters as :func:`plot_joint_angles`; the rate bounds are drawn dashed when finite
+    and near the data (see the module's notes).
     """
     return _plot_states(result, task, path, compare, label, rates=True)
 
@@ -129,15 +140,16 @@ def _plot_states(result, task, path, compare, label, *, rates: bool) -> Path:
                 mfc="none" if m else color(j),
                 label=_series_label(task, j, name, len(items)),
             )
-    if rates:
-        _draw_bounds(ax, _state_bounds(result, task, offset), n)
+    hidden = _draw_bounds(ax, _state_bounds(result, task, offset), task, rate=True) if rates else ""
     _draw_breakpoints(ax, phase_of(result), items)
-    symbol = r"$\dot q$" if rates else r"$q$"
+    symbol = "q\u0307" if rates else "q"  # q with a combining dot: no mathtext
     what = "Joint rates" if rates else "Joint angles"
     ax.set_xlabel("time t (s)")
     ax.set_ylabel(f"{what.lower()} {symbol} ({common_unit(task, rate=rates)})")
-    ax.set_title(f"{what}, markers at the collocation points\n{_mesh_text(items)}", fontsize=10)
-    _legend(fig, ax)
+    ax.set_title(
+        f"{what}, markers at the collocation points\n{_mesh_text(items)}{hidden}", fontsize=10
+    )
+    arrange(fig, [ax])
     return save_png(fig, path)
 
 
@@ -226,7 +238,7 @@ def _plot_errors(result, task, simulation, path, tolerance, compare, label, *, r
     if tolerance is not None:
         tol = _positive(tolerance, "tolerance")
         ax.axhline(tol, color="k", linestyle="--", lw=1.0, label=f"tolerance {tol:g}")
-    ax.set_yscale("log")
+    log_y(ax)
     what = "Joint rate" if rates else "Joint angle"
     unit = common_unit(task, rate=rates)
     ax.set_xlabel("time t (s)")
@@ -236,7 +248,7 @@ def _plot_errors(result, task, simulation, path, tolerance, compare, label, *, r
         f"largest: {', '.join(worst)} {unit}",
         fontsize=10,
     )
-    _legend(fig, ax)
+    arrange(fig, [ax])
     return save_png(fig, path)
 
 
@@ -257,7 +269,8 @@ def plot_torques(
         As in :func:`plot_joint_angles`.
     bounds : (lower, upper), optional
         Torque bounds to draw dashed (each a number or one per joint). Default: the bounds of
-        the problem's controls, where finite.
+        the problem's controls, where finite. Only those near the data are drawn (within a
+        quarter of the data's span); the title names the nearest of the others.
 
     Notes
     -----
@@ -281,23 +294,22 @@ def plot_torques(
                 linestyle="none",
                 ms=4.0,
                 mfc="none" if m else color(j),
-                label=_series_label(task, j, name, len(items), symbol="tau"),
+                label=_series_label(task, j, name, len(items), symbol="\u03c4"),
             )
     if bounds is None:
         limits = _control_bounds(result, task)
     else:
         lo, hi = bounds
         limits = (np.broadcast_to(lo, (n,)), np.broadcast_to(hi, (n,)))
-    _draw_bounds(ax, limits, n)
+    hidden = _draw_bounds(ax, limits, task, torque=True)
     _draw_breakpoints(ax, phase_of(result), items)
-    kinds = {j.kind for j in task.robot.tree.joints}
-    unit = "N m" if kinds == {"revolute"} else "N" if kinds == {"prismatic"} else "N m or N"
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel(rf"joint torque $\tau$ ({unit})")
+    ax.set_ylabel(f"joint torque \u03c4 ({torque_unit(task)})")
     ax.set_title(
-        f"Joint torques, markers at the collocation nodes\n{_mesh_text(items)}", fontsize=10
+        f"Joint torques, markers at the collocation nodes\n{_mesh_text(items)}{hidden}",
+        fontsize=10,
     )
-    _legend(fig, ax)
+    arrange(fig, [ax])
     return save_png(fig, path)
 
 
@@ -310,11 +322,14 @@ def plot_base_attitude(
     compare: Mapping[str, ResultLike | tuple[ResultLike, Simulation]] | None = None,
     label: str | None = None,
 ) -> Path:
-    """Base attitude over time: the disturbance the arm motion causes (degrees).
+    """Base attitude over time: the disturbance the arm motion causes (rad).
 
-    Planar robots: the base angle ``theta0``. Spatial: roll, pitch and yaw (extrinsic x-y-z) and
-    the rotation angle from the initial attitude. When the task does not carry the attitude in
-    its state, it is integrated from the zero-momentum base angular velocity (see
+    Planar robots: the base angle ``theta0`` about z. Spatial: roll, pitch and yaw, the
+    extrinsic x-y-z Euler angles of the base frame in the inertial frame
+    (``R = Rz(yaw) Ry(pitch) Rx(roll)``, unwrapped in time; stated on the figure), and the
+    rotation angle from the initial attitude. Radians, like ``base_rotation`` in
+    ``summary.json`` and the attitude in ``trajectory.csv``. When the task does not carry the
+    attitude in its state, it is integrated from the zero-momentum base angular velocity (see
     :func:`base_motion`), on the simulation's states when a simulation is given.
 
     Parameters
@@ -327,26 +342,28 @@ def plot_base_attitude(
     items = series(result, label, compare)
     fig, (ax,) = new_figure()
     sources = set()
+    planar = True
     for m, (name, item) in enumerate(items):
         sim = simulation if m == 0 else None
         if m and isinstance(item, tuple):
             item, sim = item
         motion = base_motion(item, task, sim)
         sources.add(motion.source)
+        planar = motion.planar
         style = method_style(m)
         suffix = f", {plain_text(name)}" if len(items) > 1 else ""
         if motion.planar:
             ax.plot(
                 motion.time,
-                np.degrees(motion.attitude[:, 0]),
+                motion.attitude[:, 0],
                 color=color(0),
                 linestyle=style["linestyle"],
                 lw=1.6,
-                label=rf"base angle $\theta_0${suffix}",
+                label=f"base angle \u03b8\u2080 about z{suffix}",
             )
         else:
-            rpy = np.degrees(motion.roll_pitch_yaw())
-            for i, axis in enumerate(("roll", "pitch", "yaw")):
+            rpy = motion.roll_pitch_yaw()
+            for i, axis in enumerate(("roll (x)", "pitch (y)", "yaw (z)")):
                 ax.plot(
                     motion.time,
                     rpy[:, i],
@@ -357,7 +374,7 @@ def plot_base_attitude(
                 )
             ax.plot(
                 motion.time,
-                np.degrees(motion.rotation_angle()),
+                motion.rotation_angle(),
                 color="k",
                 linestyle=style["linestyle"],
                 lw=1.0,
@@ -366,12 +383,18 @@ def plot_base_attitude(
     how = (
         "collocated attitude state"
         if sources == {"state"}
-        else r"integrated from the zero-momentum base rate $\omega_0$"
+        else "integrated from the zero-momentum base rate \u03c9\u2080"
+    )
+    convention = (
+        "\u03b8\u2080: rotation of the base frame from the inertial frame about z (right hand)"
+        if planar
+        else "roll, pitch, yaw: extrinsic x-y-z Euler angles, "
+        "R(base \u2192 inertial) = Rz(yaw) Ry(pitch) Rx(roll)"
     )
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel("base attitude (deg)")
-    ax.set_title(f"Base attitude disturbed by the arm motion\n({how})", fontsize=10)
-    _legend(fig, ax)
+    ax.set_ylabel("base attitude (rad)")
+    ax.set_title(f"Base attitude disturbed by the arm motion ({how})\n{convention}", fontsize=10)
+    arrange(fig, [ax])
     return save_png(fig, path)
 
 
@@ -384,15 +407,16 @@ def figures(
     *,
     compare: Mapping[str, ResultLike | tuple[ResultLike, Simulation]] | None = None,
     label: str | None = None,
+    names: Sequence[str] | None = None,
 ) -> dict[str, Path]:
-    """Write every trajectory figure into ``directory`` under the names of :data:`FIGURE_FILES`.
+    """Write the trajectory figures into ``directory`` under the names of :data:`FIGURE_FILES`.
 
     Parameters
     ----------
     result : Result, Solution or PhaseSolution
     task : PointToPoint
     simulation : Simulation or None
-        The result's simulation; computed once here when None.
+        The result's simulation; computed once here when None and an error figure is drawn.
     directory : path-like
         Created if missing.
     tolerance : float, optional
@@ -401,56 +425,63 @@ def figures(
         Other methods to overlay (values: results or ``(result, simulation)`` pairs).
     label : str, optional
         Legend name of ``result``.
+    names : sequence of str, optional
+        Which figures (keys of :data:`FIGURE_FILES`); default all of them.
 
     Returns
     -------
     dict of str to Path
-        Keys of :data:`FIGURE_FILES`, in that order.
+        The keys of :data:`FIGURE_FILES` drawn, in that order.
     """
+    chosen = list(FIGURE_FILES) if names is None else list(names)
+    unknown = [n for n in chosen if n not in FIGURE_FILES]
+    if unknown or isinstance(names, str):
+        raise ProblemDefinitionError(
+            describe(
+                "figures: names",
+                f"a list of some of {list(FIGURE_FILES)}",
+                names,
+                'e.g. names=["joint_angles", "torques"].',
+            )
+        )
     folder = Path(directory)
     folder.mkdir(parents=True, exist_ok=True)
-    sim = simulation if simulation is not None else _simulate(result, task)
+    errors = {"angle_errors", "rate_errors"} & set(chosen)
+    sim = simulation if simulation is not None or not errors else _simulate(result, task)
     # Simulate each compared method once, for both error figures and the attitude.
-    others = None
+    others: dict[str, Any] | None = None
     if compare is not None:
+        simulated = bool(errors) or "base_attitude" in chosen
         others = {}
         for name, item in series(result, label, compare)[1:]:
-            pair = item if isinstance(item, tuple) else (item, _simulate(item, task))
-            others[name] = pair
-    plain = None if others is None else {name: pair[0] for name, pair in others.items()}
-    out = {
-        "joint_angles": plot_joint_angles(
-            result, task, folder / FIGURE_FILES["joint_angles"], compare=plain, label=label
+            if isinstance(item, tuple) or not simulated:
+                others[name] = item
+            else:
+                others[name] = (item, _simulate(item, task))
+    plain = (
+        None
+        if others is None
+        else {name: v[0] if isinstance(v, tuple) else v for name, v in others.items()}
+    )
+    draw = {
+        "joint_angles": lambda target: plot_joint_angles(
+            result, task, target, compare=plain, label=label
         ),
-        "joint_rates": plot_joint_rates(
-            result, task, folder / FIGURE_FILES["joint_rates"], compare=plain, label=label
+        "joint_rates": lambda target: plot_joint_rates(
+            result, task, target, compare=plain, label=label
         ),
-        "angle_errors": plot_angle_errors(
-            result,
-            task,
-            sim,
-            folder / FIGURE_FILES["angle_errors"],
-            tolerance=tolerance,
-            compare=others,
-            label=label,
+        "angle_errors": lambda target: plot_angle_errors(
+            result, task, sim, target, tolerance=tolerance, compare=others, label=label
         ),
-        "rate_errors": plot_rate_errors(
-            result,
-            task,
-            sim,
-            folder / FIGURE_FILES["rate_errors"],
-            tolerance=tolerance,
-            compare=others,
-            label=label,
+        "rate_errors": lambda target: plot_rate_errors(
+            result, task, sim, target, tolerance=tolerance, compare=others, label=label
         ),
-        "torques": plot_torques(
-            result, task, folder / FIGURE_FILES["torques"], compare=plain, label=label
-        ),
-        "base_attitude": plot_base_attitude(
-            result, task, sim, folder / FIGURE_FILES["base_attitude"], compare=others, label=label
+        "torques": lambda target: plot_torques(result, task, target, compare=plain, label=label),
+        "base_attitude": lambda target: plot_base_attitude(
+            result, task, sim, target, compare=others, label=label
         ),
     }
-    return out
+    return {key: draw[key](folder / FIGURE_FILES[key]) for key in FIGURE_FILES if key in chosen}
 
 
 # -- helpers -------------------------------------------------------------------------------------
@@ -501,12 +532,6 @@ def _mesh_text(items: list[tuple[str, Any]]) -> str:
     return "; ".join(parts)
 
 
-def _legend(fig: Any, ax: Any) -> None:
-    # Below the axes, never over the curves (constrained layout makes room for it).
-    handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize=8)
-
-
 def _draw_breakpoints(ax: Any, phase: PhaseSolution, items: list[tuple[str, Any]]) -> None:
     """The main result's interior mesh breakpoints, as faint vertical lines."""
     inner = np.asarray(phase.mesh.breakpoints)[1:-1]
@@ -518,17 +543,54 @@ def _draw_breakpoints(ax: Any, phase: PhaseSolution, items: list[tuple[str, Any]
         ax.axvline(t, color="0.6", lw=0.6, ls=":", zorder=0, label=text if i == 0 else None)
 
 
-def _draw_bounds(ax: Any, bounds: tuple[np.ndarray, np.ndarray] | None, n: int) -> None:
+def torque_unit(task: Any) -> str:
+    """Unit of the joint efforts: N m (revolute), N (prismatic), or ``N m or N``."""
+    kinds = {j.kind for j in task.robot.tree.joints}
+    return "N m" if kinds == {"revolute"} else "N" if kinds == {"prismatic"} else "N m or N"
+
+
+def _draw_bounds(
+    ax: Any,
+    bounds: tuple[np.ndarray, np.ndarray] | None,
+    task: Any,
+    *,
+    rate: bool = False,
+    torque: bool = False,
+) -> str:
+    """Draw the finite bounds near the data dashed; return a title line naming the others.
+
+    Near: within :data:`_BOUND_REACH` of the data's span from the data, so that drawing it
+    grows the axis by at most that. Call after the data are plotted (it reads their limits).
+    """
     if bounds is None:
-        return
+        return ""
     lo, hi = bounds
+    y0, y1 = (float(v) for v in ax.dataLim.intervaly)
+    if not (np.isfinite(y0) and np.isfinite(y1)):
+        y0 = y1 = 0.0
+    reach = _BOUND_REACH * max(y1 - y0, 1e-3 * max(abs(y0), abs(y1)), 1e-12)
     labelled = False
-    for j in range(n):
-        for value in (lo[j], hi[j]):
-            if np.isfinite(value):
+    hidden: list[tuple[float, float, int, str]] = []  # (distance, value, joint, side)
+    for j in range(task.n_joints):
+        for value, side in ((lo[j], "lower"), (hi[j], "upper")):
+            value = float(value)
+            if not np.isfinite(value):
+                continue
+            distance = max(y0 - value, value - y1, 0.0)
+            if distance <= reach:
                 text = None if labelled else "bounds"
-                ax.axhline(float(value), color=color(j), ls="--", lw=0.9, alpha=0.7, label=text)
+                ax.axhline(value, color=color(j), ls="--", lw=0.9, alpha=0.7, label=text)
                 labelled = True
+            else:
+                hidden.append((distance, value, j, side))
+    if not hidden:
+        return ""
+    _, value, j, side = min(hidden)
+    unit = torque_unit(task) if torque else joint_unit(task, j, rate=rate)
+    joint = plain_text(task.robot.joint_names[j])
+    count = f"{len(hidden)} bound" + ("s" if len(hidden) > 1 else "")
+    shown = f"{value:g}".replace("-", "\u2212")
+    return f"\n{count} beyond the data not drawn; nearest: {shown} {unit} ({joint}, {side})"
 
 
 def _problem_phase(result: Any, task: Any):

@@ -51,7 +51,6 @@ def write_heatmaps(
     directory: str | Path, rows: Sequence[Mapping[str, Any]], axes: tuple[str, str], title: str = ""
 ) -> dict[str, Path]:
     """Draw one heat map per quantity of :data:`HEATMAPS`; return the files by quantity."""
-    from freefloat.plotting._style import plain_text
     from freefloat.plotting.heatmap import plot_heatmap
 
     x_column, y_column = axes
@@ -68,11 +67,12 @@ def write_heatmaps(
             [float(r[y_column]) for r in rows],
             values,
             Path(directory) / name,
-            # Column and file names are data, not mathtext (a sweep file may be "a$b$.toml").
-            xlabel=plain_text(x_column),
-            ylabel=plain_text(y_column),
+            # Column and file names are data, not mathtext (a sweep file may be "a$b$.toml"):
+            # plot_heatmap draws its texts literally.
+            xlabel=x_column,
+            ylabel=y_column,
             label=label,
-            title=plain_text(title) if title else None,
+            title=title or None,
         )
     return files
 
