@@ -201,6 +201,15 @@ def _sigterm_as_interrupt(seen: list[int]) -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _output_what(args, config) -> str:
+    """How a refusal of the results directory names where it came from."""
+    if args.out:
+        return "--out"
+    if config.output.get("directory"):
+        return f"{config.path}:output.directory"
+    return "the default results directory"
+
+
 def _output_dir(args, config, suffix: str = "") -> Path:
     if args.out:
         return Path(args.out)
@@ -239,7 +248,9 @@ def _solve(args) -> int:
     from freefloat.outputs import write_results
 
     config = load_config(args.config).with_method(args.method, args.tol)
-    out = check_target(_output_dir(args, config), force=args.force)  # refused before solving
+    out = check_target(  # refused before solving
+        _output_dir(args, config), force=args.force, what=_output_what(args, config)
+    )
     run = run_config(config, label=args.method, callback=_progress(args.quiet))
     figures = config.output["figures"] and not args.no_figures
     write_results(
@@ -279,7 +290,9 @@ def _compare(args) -> int:
                 f"--methods: unknown method '{name}'.{hint} Expected some of {list(METHODS)}."
             )
     base = load_config(args.config)
-    out = check_target(_output_dir(args, base), force=args.force)  # refused before solving
+    out = check_target(  # refused before solving
+        _output_dir(args, base), force=args.force, what=_output_what(args, base)
+    )
     runs = {}
     robot = None
     for name in names:
