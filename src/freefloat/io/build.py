@@ -98,7 +98,11 @@ def build_robot(config: Config) -> FreeFloatingRobot:
 
 
 def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
-    """The planning task of ``[task]`` for ``robot``."""
+    """The planning task of ``[task]`` for ``robot``.
+
+    ``joint_bounds``, ``rate_bounds`` and ``torque_bounds`` given under ``[task]`` override the
+    robot's URDF limits; those not given come from them (see :func:`bounds_from`).
+    """
     t = config.task
     kwargs: dict[str, Any] = {}
     for key in (
@@ -135,6 +139,19 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
     except FreefloatError as error:
         raise _reraise(config, "task", error) from None
     return task
+
+
+def bounds_from(task: PointToPoint) -> dict[str, str]:
+    """Where the task's bounds come from, as ``summary.json`` records them.
+
+    ``"config"`` (given under ``[task]``, which overrides the URDF), ``"urdf"`` (the robot's
+    URDF ``<limit>`` elements) or ``"default"`` (neither: ``q`` in ``[-pi, pi]``, rates and
+    torques unbounded), for each of ``joint_bounds``, ``rate_bounds`` and ``torque_bounds``
+    (see :attr:`freefloat.planning.PointToPoint.bound_sources`).
+    """
+    return {
+        key: "config" if source == "task" else source for key, source in task.bound_sources.items()
+    }
 
 
 def build_setup(config: Config) -> SolveSetup:

@@ -3,7 +3,9 @@
 Files (every one written atomically, so a failed or interrupted run keeps what it had):
 
 * ``summary.json``: status, objective, final time, J1 J2 J3, mesh iterations, collocation
-  points, max mesh error, max simulation error, wall time, method, versions, resolved config;
+  points, max mesh error, max simulation error, wall time, method, where each kind of bound
+  came from (``bounds_from``: ``"config"``, ``"urdf"`` or ``"default"`` per ``joint_bounds``,
+  ``rate_bounds``, ``torque_bounds``), versions, resolved config;
 * ``trajectory.csv``: a dense uniform time grid: time, q, qd, tau, base attitude, base angular
   velocity;
 * ``nodes.csv``: the collocation solution at its state points and nodes, with their interval;
@@ -36,6 +38,7 @@ import numpy as np
 
 from freefloat._version import __version__
 from freefloat.io.atomic import write_json, write_text
+from freefloat.io.build import bounds_from
 from freefloat.io.run import Run
 from freefloat.verify import base_motion
 
@@ -96,6 +99,7 @@ def summary(run: Run) -> dict[str, Any]:
         "refiner": run.config.method.refiner,
         "tolerance": run.config.method.tolerance,
         "robot": run.robot.name,
+        "bounds_from": bounds_from(run.task),
         "versions": versions(),
         "config": run.config.resolved(),
     }

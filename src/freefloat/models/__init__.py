@@ -28,7 +28,7 @@ from freefloat.models.quaternion import (
 )
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
-from freefloat.models.tree import Body, Frame, Joint, KinematicTree, Placement
+from freefloat.models.tree import Body, Frame, Joint, JointLimits, KinematicTree, Placement
 
 __all__ = [
     "Body",
@@ -36,6 +36,7 @@ __all__ = [
     "Frame",
     "FreeFloatingRobot",
     "Joint",
+    "JointLimits",
     "KinematicTree",
     "Placement",
     "RobotExpressions",

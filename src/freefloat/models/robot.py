@@ -31,7 +31,14 @@ import numpy as np
 from freefloat._core.errors import ModelError, describe
 from freefloat.models.functions import RobotExpressions, RobotFunctions
 from freefloat.models.signatures import ARGUMENTS, MOMENTUM, QUANTITIES
-from freefloat.models.tree import Body, Frame, Joint, KinematicTree, Placement
+from freefloat.models.tree import (
+    Body,
+    Frame,
+    Joint,
+    JointLimitArrays,
+    KinematicTree,
+    Placement,
+)
 
 _TOL = 1e-12
 
@@ -125,6 +132,15 @@ class FreeFloatingRobot:
     def joint_names(self) -> tuple[str, ...]:
         """Joint names in the order of ``q``."""
         return tuple(j.name for j in self.tree.joints)
+
+    @property
+    def joint_limits(self) -> JointLimitArrays:
+        """Position, velocity and effort limits per joint, in the order of ``q``.
+
+        From the URDF ``<limit>`` elements of an imported robot; ``inf`` where a joint has none
+        (every joint of a robot built in code). ``position`` is ``(lower, upper)``.
+        """
+        return JointLimitArrays.of(self.tree.joints)
 
     @property
     def body_names(self) -> tuple[str, ...]:

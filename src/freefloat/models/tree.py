@@ -13,6 +13,7 @@ body's frame; the joint moves the child body's frame relative to the joint frame
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -180,6 +181,69 @@ def inertia_tolerance(mass: float, eigenvalues: np.ndarray) -> float:
     return INERTIA_RTOL * max(float(np.max(eigenvalues)), mass * 1e-6, 0.0)
 
 
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits of one joint, as a URDF ``<limit>`` gives them; ``inf`` where there is none.
+
+    Parameters
+    ----------
+    lower, upper : float, optional
+        Position limits (rad, or m for a prismatic joint). Default unbounded.
+    velocity : float, optional
+        Largest joint rate magnitude (rad/s, m/s). Default unbounded.
+    effort : float, optional
+        Largest joint torque (N m) or force (N) magnitude. Default unbounded.
+    continuous : bool, optional
+        ``True`` for a URDF ``continuous`` joint: a revolute joint with no position limits by
+        design (``lower`` and ``upper`` must then be infinite). Default ``False``.
+
+    Raises
+    ------
+    ModelError
+        If a value is NaN, ``lower > upper``, ``velocity`` or ``effort`` is negative, or a
+        continuous joint has finite position limits.
+    """
+
+    lower: float = -math.inf
+    upper: float = math.inf
+    velocity: float = math.inf
+    effort: float = math.inf
+    continuous: bool = False
+
+    def __post_init__(self) -> None:
+        for key in ("lower", "upper", "velocity", "effort"):
+            value = getattr(self, key)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ModelError(describe(f"joint limit {key}", "a number", value)) from None
+            if math.isnan(number):
+                raise ModelError(describe(f"joint limit {key}", "a number, not NaN", value))
+            object.__setattr__(self, key, number)
+        if self.lower > self.upper:
+            raise ModelError(
+                describe(
+                    "joint limits",
+                    "lower <= upper",
+                    f"lower={self.lower!r}, upper={self.upper!r}",
+                    "swap the two values.",
+                )
+            )
+        for key in ("velocity", "effort"):
+            if getattr(self, key) < 0:
+                raise ModelError(describe(f"joint limit {key}", "a value >= 0", getattr(self, key)))
+        object.__setattr__(self, "continuous", bool(self.continuous))
+        if self.continuous and (math.isfinite(self.lower) or math.isfinite(self.upper)):
+            raise ModelError(
+                describe(
+                    "joint limits of a continuous joint",
+                    "no position limits (lower = -inf, upper = inf)",
+                    f"lower={self.lower!r}, upper={self.upper!r}",
+                    "make the joint revolute to bound its position.",
+                )
+            )
+
+
 @dataclass(frozen=True, eq=False)
 class Joint:
     """A one-degree-of-freedom joint between two bodies.
@@ -198,6 +262,9 @@ class Joint:
         Pose of the joint frame in the parent body frame (identity by default).
     axis : array_like, shape (3,)
         Joint axis in the joint frame; normalised on construction. Default ``z``.
+    limits : JointLimits, optional
+        Position, velocity and effort limits (a URDF ``<limit>``); default ``None``: none
+        (the joint is unbounded, and a planning task uses its own defaults).
     """
 
     name: str
@@ -206,6 +273,7 @@ class Joint:
     child: str
     placement: Placement = field(default_factory=Placement)
     axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    limits: JointLimits | None = None
 
     def __post_init__(self) -> None:
         where = f"joint '{self.name}'"
@@ -231,6 +299,56 @@ class Joint:
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "axis", axis)
         object.__setattr__(self, "placement", as_placement(self.placement, f"{where} placement"))
+        if self.limits is not None and not isinstance(self.limits, JointLimits):
+            raise ModelError(
+                describe(
+                    f"{where} limits",
+                    "a JointLimits or None",
+                    type(self.limits).__name__,
+                    "e.g. limits=JointLimits(lower=-1.0, upper=1.0).",
+                )
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class JointLimitArrays:
+    """The limits of every joint of a robot, in the order of ``q`` (``inf`` where none).
+
+    Attributes
+    ----------
+    position : (ndarray, ndarray)
+        Lower and upper position limits, each shape ``(n,)`` (rad, m).
+    velocity, effort : ndarray, shape (n,)
+        Largest rate (rad/s, m/s) and torque (N m, N) magnitudes.
+    continuous : ndarray of bool, shape (n,)
+        Which joints are URDF ``continuous`` joints (no position limits by design).
+    given : ndarray of bool, shape (n,)
+        Which joints carry limits at all (a :class:`JointLimits`).
+    """
+
+    position: tuple[np.ndarray, np.ndarray]
+    velocity: np.ndarray
+    effort: np.ndarray
+    continuous: np.ndarray
+    given: np.ndarray
+
+    @classmethod
+    def of(cls, joints: tuple[Joint, ...]) -> JointLimitArrays:
+        """The arrays of ``joints`` (a joint without limits is unbounded)."""
+        limits = [j.limits if j.limits is not None else JointLimits() for j in joints]
+
+        def frozen(values: list, dtype: type = float) -> np.ndarray:
+            array = np.array(values, dtype=dtype)
+            array.setflags(write=False)
+            return array
+
+        return cls(
+            (frozen([x.lower for x in limits]), frozen([x.upper for x in limits])),
+            frozen([x.velocity for x in limits]),
+            frozen([x.effort for x in limits]),
+            frozen([x.continuous for x in limits], bool),
+            frozen([j.limits is not None for j in joints], bool),
+        )
 
 
 @dataclass(frozen=True, eq=False)

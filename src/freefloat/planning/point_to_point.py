@@ -107,6 +107,9 @@ class EndEffectorTarget:
     orientation: Sequence | np.ndarray | float | None = None
 
 
+_BOUND_KINDS = ("joint_bounds", "rate_bounds", "torque_bounds")
+
+
 def _is_real(value: object) -> bool:
     """A real number (numpy scalars included), not a bool."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
@@ -174,8 +177,12 @@ class PointToPoint:
     qd0, qdf : sequence of float, optional
         Initial and final joint rates; default zero (rest to rest).
     joint_bounds, rate_bounds, torque_bounds : (lower, upper), optional
-        Each side a number (all joints) or one number per joint. Default: ``q`` in ``[-pi, pi]``,
-        rates and torques unbounded.
+        Each side a number (all joints) or one number per joint; given, a pair is used as it is.
+        Default ``None``: from the robot's URDF limits (``robot.joint_limits``) where they are
+        finite: ``q`` within ``[lower, upper]``, rates within ``+-velocity``, torques within
+        ``+-effort``. Where the URDF gives none (and for a robot built in code): ``q`` in
+        ``[-pi, pi]`` (a URDF ``continuous`` joint: unbounded), rates and torques unbounded.
+        :attr:`bound_sources` says which it was.
     tf : float or (float, float)
         Final time, fixed or free within bounds (s). Default ``(0.1, 100.0)``.
     t0 : float
@@ -214,9 +221,9 @@ class PointToPoint:
     weights: Weights = field(default_factory=lambda: Weights(time=1.0))
     qd0: ArrayLike | None = None
     qdf: ArrayLike | None = None
-    joint_bounds: tuple[ArrayLike, ArrayLike] = (-math.pi, math.pi)
-    rate_bounds: tuple[ArrayLike, ArrayLike] = (-math.inf, math.inf)
-    torque_bounds: tuple[ArrayLike, ArrayLike] = (-math.inf, math.inf)
+    joint_bounds: tuple[ArrayLike, ArrayLike] | None = None
+    rate_bounds: tuple[ArrayLike, ArrayLike] | None = None
+    torque_bounds: tuple[ArrayLike, ArrayLike] | None = None
     tf: float | tuple[float, float] = (0.1, 100.0)
     t0: float = 0.0
     end_effector: EndEffectorTarget | None = None
@@ -334,7 +341,38 @@ class PointToPoint:
             raise ProblemDefinitionError(describe(f"task: {name}", "numbers", value))
         return array
 
-    def _bounds(self, bounds: tuple, name: str) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def bound_sources(self) -> dict[str, str]:
+        """Where each kind of bound comes from: ``"task"`` (given), ``"urdf"`` or ``"default"``.
+
+        Keys ``joint_bounds``, ``rate_bounds``, ``torque_bounds``. ``"urdf"`` when the bound was
+        not given and the robot's URDF limits bound at least one joint (the other joints keep
+        the default); ``"default"`` when neither gave one.
+        """
+        return {
+            name: "task" if getattr(self, name) is not None else self._bound_default(name)[1]
+            for name in _BOUND_KINDS
+        }
+
+    def _bound_default(self, name: str) -> tuple[tuple[np.ndarray, np.ndarray], str]:
+        """The bounds of kind ``name`` when not given, and ``"urdf"`` or ``"default"``."""
+        limits = self.robot.joint_limits
+        if name == "joint_bounds":
+            urdf_lo, urdf_hi = limits.position
+            open_lo = np.where(limits.continuous, -math.inf, -math.pi)
+            open_hi = np.where(limits.continuous, math.inf, math.pi)
+        else:
+            magnitude = limits.velocity if name == "rate_bounds" else limits.effort
+            urdf_lo, urdf_hi = -magnitude, magnitude
+            open_lo, open_hi = np.full(self.n_joints, -math.inf), np.full(self.n_joints, math.inf)
+        finite_lo, finite_hi = np.isfinite(urdf_lo), np.isfinite(urdf_hi)
+        lower = np.where(finite_lo, urdf_lo, open_lo)
+        upper = np.where(finite_hi, urdf_hi, open_hi)
+        return (lower, upper), "urdf" if np.any(finite_lo | finite_hi) else "default"
+
+    def _bounds(self, bounds: tuple | None, name: str) -> tuple[np.ndarray, np.ndarray]:
+        if bounds is None:
+            return self._bound_default(name)[0]
         try:
             lo, hi = bounds
         except (TypeError, ValueError):

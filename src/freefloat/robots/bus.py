@@ -10,6 +10,7 @@ frames follow, their names prefixed when arms share names. The bus size travels 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -261,13 +262,8 @@ def mount(
         frames.append(Frame(root.name, bus.name, mounted))
         for joint in renamed.joints:
             if joint.parent == root.name:
-                joint = Joint(
-                    joint.name,
-                    joint.kind,
-                    bus.name,
-                    joint.child,
-                    mounted.compose(joint.placement),
-                    joint.axis,
+                joint = dataclasses.replace(
+                    joint, parent=bus.name, placement=mounted.compose(joint.placement)
                 )
             joints.append(joint)
         for frame in renamed.frames:
@@ -299,7 +295,9 @@ def _prefixed(parts: UrdfParts, prefix: str) -> UrdfParts:
         return parts
     bodies = tuple(Body(prefix + b.name, b.mass, b.com, b.inertia) for b in parts.bodies)
     joints = tuple(
-        Joint(prefix + j.name, j.kind, prefix + j.parent, prefix + j.child, j.placement, j.axis)
+        dataclasses.replace(
+            j, name=prefix + j.name, parent=prefix + j.parent, child=prefix + j.child
+        )
         for j in parts.joints
     )
     frames = tuple(Frame(prefix + f.name, prefix + f.body, f.placement) for f in parts.frames)

@@ -23,8 +23,14 @@ Refused, each with a message naming the link or joint: ``floating`` and ``planar
 the tree, closed loops (a link that is the child of two joints), negative masses, and mimic
 joints unless ``mimic="independent"`` is asked for (freefloat does not couple joints; see
 :func:`from_urdf`). A xacro file (``.xacro``, or ``<xacro:...>`` elements) is refused with the
-command that expands it. Limits, dynamics, transmissions, visual and collision elements are
-ignored.
+command that expands it. ``<limit>`` elements are read into
+:class:`~freefloat.models.tree.JointLimits` (``robot.joint_limits``): ``lower``/``upper``
+(revolute and prismatic; a continuous joint's position is unbounded), ``velocity`` and
+``effort``; a missing attribute is unbounded (the URDF spec requires ``velocity`` and
+``effort``, but a file without them is read as unlimited), and ``lower > upper`` is refused,
+naming the joint. A planning task takes them as its default bounds
+(:class:`~freefloat.planning.PointToPoint`). Dynamics, transmissions, visual and collision
+elements are ignored.
 
 An optional, freefloat-specific ``<freefloat planar="true" end_effectors="a b"/>`` element inside
 ``<robot>`` records the base kind and end-effector frames (other URDF tools ignore it), and
@@ -47,7 +53,7 @@ import numpy as np
 from freefloat._core.errors import ModelError, describe, shorten
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
-from freefloat.models.tree import Body, Frame, Joint, Placement, inertia_tolerance
+from freefloat.models.tree import Body, Frame, Joint, JointLimits, Placement, inertia_tolerance
 
 _DECLARATION = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 # What only a xacro source holds: an element with the xacro: prefix, or a ${...} substitution
@@ -87,6 +93,7 @@ class _UrdfJoint:
     placement: Placement
     axis: np.ndarray
     mimic: str | None  # the joint it mimics, if any
+    limits: JointLimits | None = None  # its <limit>, if any (None for fixed joints)
 
 
 @dataclass(frozen=True)
@@ -493,6 +500,63 @@ def _parse_joint(element: ET.Element, where: str) -> _UrdfJoint:
         _origin(element.find("origin"), here),
         axis,
         None if mimic is None else str(mimic.get("joint", "?")),
+        None if kind == "fixed" else _parse_limits(element.find("limit"), kind, here),
+    )
+
+
+NO_LIMIT = 1e6
+"""A ``velocity`` or ``effort`` limit from this value up means none: :func:`to_urdf` writes it
+for a joint without limits (urdfdom requires both attributes), and reading it back as a finite
+bound would give the planning task bounds never reached but a variable scale of 2e6."""
+
+NO_TRAVEL_LIMIT = 1e3
+"""A prismatic joint whose ``lower``/``upper`` reach ``-/+`` this many metres has no travel
+limit (what :func:`to_urdf` writes for one)."""
+
+
+def _parse_limits(element: ET.Element | None, kind: str, here: str) -> JointLimits:
+    """The ``<limit>`` of a moving joint; a missing element or attribute is unbounded."""
+    if element is None:
+        return JointLimits(continuous=kind == "continuous")
+    values: dict[str, float] = {}
+    keys = (
+        ("velocity", "effort") if kind == "continuous" else ("lower", "upper", "velocity", "effort")
+    )
+    for key in keys:
+        raw = element.get(key)
+        if raw is not None:
+            values[key] = float(_floats(raw, 1, f"{here} <limit {key}>", ())[0])
+    for key in ("velocity", "effort"):
+        if values.get(key, 0.0) < 0:
+            raise ModelError(
+                describe(
+                    f"{here} <limit {key}>",
+                    "a value >= 0",
+                    values[key],
+                    "give the largest magnitude, without a sign.",
+                )
+            )
+    for key in ("velocity", "effort"):
+        if values.get(key, 0.0) >= NO_LIMIT:  # what to_urdf writes for "none"
+            values[key] = math.inf
+    lower, upper = values.get("lower", -math.inf), values.get("upper", math.inf)
+    if kind == "prismatic" and lower <= -NO_TRAVEL_LIMIT and upper >= NO_TRAVEL_LIMIT:
+        lower, upper = -math.inf, math.inf
+    if lower > upper:
+        raise ModelError(
+            describe(
+                f"{here} <limit lower upper>",
+                "lower <= upper",
+                f"lower={lower!r}, upper={upper!r}",
+                "swap the two values (or make the joint continuous to leave it unbounded).",
+            )
+        )
+    return JointLimits(
+        lower,
+        upper,
+        values.get("velocity", math.inf),
+        values.get("effort", math.inf),
+        continuous=kind == "continuous",
     )
 
 
@@ -573,6 +637,7 @@ def _build_tree(
                         link_name,
                         placement,
                         joint.axis,
+                        joint.limits,
                     )
                 )
         stack.extend(j.child for j in reversed(children.get(link_name, [])))
@@ -664,12 +729,40 @@ def _origin_xml(placement: Placement) -> str:
     return f'<origin xyz="{_num(placement.translation)}" rpy="{_num(rpy)}"/>'
 
 
+def _urdf_kind(joint: Joint) -> str:
+    continuous = joint.limits is not None and joint.limits.continuous
+    return "continuous" if continuous else joint.kind
+
+
+def _limit_xml(joint: Joint) -> str:
+    """The ``<limit>`` of a joint: its stored limits, else wide-open ones.
+
+    urdfdom needs ``effort`` and ``velocity`` on every moving joint and ``lower``/``upper`` on
+    revolute and prismatic ones: an unbounded side is written wide open (``+-pi`` rad or
+    ``+-1e3`` m, ``1e6``), as for a robot built in code.
+    """
+    limits = joint.limits if joint.limits is not None else JointLimits()
+    wide = (repr(-math.pi), repr(math.pi)) if joint.kind == "revolute" else ("-1e3", "1e3")
+
+    def finite(value: float, default: str) -> str:
+        return repr(value) if math.isfinite(value) else default
+
+    none = "1e6"  # NO_LIMIT, as urdfdom and a reader expect to see it
+    rates = f'effort="{finite(limits.effort, none)}" velocity="{finite(limits.velocity, none)}"'
+    if limits.continuous:
+        return f"<limit {rates}/>"
+    lower, upper = finite(limits.lower, wide[0]), finite(limits.upper, wide[1])
+    return f'<limit lower="{lower}" upper="{upper}" {rates}/>'
+
+
 def to_urdf(robot: FreeFloatingRobot) -> str:
     """URDF text of a robot (bodies as links, frames as massless links on fixed joints).
 
     Inertias are written about the CoM in link axes (``rpy = 0``), placements with ``rpy`` angles;
     floats with ``repr`` precision so that :func:`from_urdf` gives back the same robot to about
-    1e-16. The base kind and end effectors go into a ``<freefloat>`` element.
+    1e-16. The base kind and end effectors go into a ``<freefloat>`` element. A joint's stored
+    limits (:class:`~freefloat.models.tree.JointLimits`) are written as its ``<limit>``; a
+    joint without them gets wide-open ones (urdfdom requires the element).
     """
     tree = robot.tree
     lines = ['<?xml version="1.0"?>', f'<robot name="{robot.name}">']
@@ -692,19 +785,13 @@ def to_urdf(robot: FreeFloatingRobot) -> str:
         ]
     for joint in tree.joints:
         lines += [
-            f'  <joint name="{joint.name}" type="{joint.kind}">',
+            f'  <joint name="{joint.name}" type="{_urdf_kind(joint)}">',
             f'    <parent link="{joint.parent}"/>',
             f'    <child link="{joint.child}"/>',
             f"    {_origin_xml(joint.placement)}",
             f'    <axis xyz="{_num(joint.axis)}"/>',
         ]
-        if joint.kind == "revolute":
-            # urdfdom needs limits on revolute joints; these are wide open on purpose.
-            lines.append(
-                f'    <limit lower="{-math.pi!r}" upper="{math.pi!r}" effort="1e6" velocity="1e6"/>'
-            )
-        else:
-            lines.append('    <limit lower="-1e3" upper="1e3" effort="1e6" velocity="1e6"/>')
+        lines.append(f"    {_limit_xml(joint)}")
         lines.append("  </joint>")
     for frame in tree.frames:
         lines += [
