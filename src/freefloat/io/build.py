@@ -126,12 +126,8 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
         kwargs["tf"] = tuple(t["tf"]) if isinstance(t["tf"], list) else t["tf"]
     if "end_effector" in t:
         ee = t["end_effector"]
-        orientation = ee.get("orientation")
-        kwargs["end_effector"] = EndEffectorTarget(
-            ee["frame"],
-            ee["position"],
-            None if orientation is None else np.asarray(orientation, dtype=float),
-        )
+        targets = [_target(item) for item in ee] if isinstance(ee, list) else _target(ee)
+        kwargs["end_effector"] = targets
     try:
         weights = Weights(**t["weights"])
         task = PointToPoint(robot, q0=t["q0"], weights=weights, **kwargs)
@@ -152,6 +148,15 @@ def bounds_from(task: PointToPoint) -> dict[str, str]:
     return {
         key: "config" if source == "task" else source for key, source in task.bound_sources.items()
     }
+
+
+def _target(ee: dict[str, Any]) -> EndEffectorTarget:
+    orientation = ee.get("orientation")
+    return EndEffectorTarget(
+        ee["frame"],
+        ee["position"],
+        None if orientation is None else np.asarray(orientation, dtype=float),
+    )
 
 
 def build_setup(config: Config) -> SolveSetup:

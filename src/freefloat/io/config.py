@@ -15,7 +15,7 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
                        base_attitude0, base_attitude_final, max_base_rotation, max_joints,
                        guess ("linear" | "min-jerk", default "linear")
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
-    [task.end_effector] frame, position, orientation
+    [task.end_effector] frame, position, orientation ([[task.end_effector]]: several targets)
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
@@ -364,6 +364,32 @@ class _Reader:
     def keys(self, table: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
         check_keys(table, allowed, self.file, prefix)
 
+    def _target(self, ee: Any, where: str) -> dict[str, Any]:
+        """One end-effector target table: frame, position and optional orientation."""
+        if not isinstance(ee, dict):
+            raise self.fail(where, "a table", ee, "write frame = ... and position = [...].")
+        self.keys(ee, _EE_KEYS, f"{where}.")
+        if "frame" not in ee or "position" not in ee:
+            raise self.fail(
+                where,
+                "frame and position",
+                ee,
+                'e.g. frame = "end_effector", position = [1.0, 0.5].',
+            )
+        target: dict[str, Any] = {
+            "frame": self.string(ee["frame"], f"{where}.frame"),
+            "position": self.vector(ee["position"], f"{where}.position"),
+        }
+        if "orientation" in ee:
+            value = ee["orientation"]
+            if isinstance(value, list) and value and isinstance(value[0], list):
+                target["orientation"] = [
+                    self.vector(row, f"{where}.orientation[{i}]") for i, row in enumerate(value)
+                ]
+            else:
+                target["orientation"] = self.finite(value, f"{where}.orientation")
+        return target
+
     def table(self, data: Mapping[str, Any], key: str, *, optional: bool = False, prefix: str = ""):
         value = data.get(key, {} if optional else None)
         if not isinstance(value, dict):
@@ -692,29 +718,21 @@ class _Reader:
             k: self.finite(weights.get(k, 0.0), f"task.weights.{k}") for k in _WEIGHT_KEYS
         }
         if "end_effector" in table:
-            ee = self.table(table, "end_effector", prefix="task.")
-            self.keys(ee, _EE_KEYS, "task.end_effector.")
-            if "frame" not in ee or "position" not in ee:
-                raise self.fail(
-                    "task.end_effector",
-                    "frame and position",
-                    ee,
-                    'e.g. frame = "end_effector", position = [1.0, 0.5].',
-                )
-            target: dict[str, Any] = {
-                "frame": self.string(ee["frame"], "task.end_effector.frame"),
-                "position": self.vector(ee["position"], "task.end_effector.position"),
-            }
-            if "orientation" in ee:
-                value = ee["orientation"]
-                if isinstance(value, list) and value and isinstance(value[0], list):
-                    target["orientation"] = [
-                        self.vector(row, f"task.end_effector.orientation[{i}]")
-                        for i, row in enumerate(value)
-                    ]
-                else:
-                    target["orientation"] = self.finite(value, "task.end_effector.orientation")
-            out["end_effector"] = target
+            value = table["end_effector"]
+            if isinstance(value, list):  # [[task.end_effector]]: one table per target
+                if not value:
+                    raise self.fail(
+                        "task.end_effector",
+                        "one or more [[task.end_effector]] tables",
+                        "an empty list",
+                        "add frame and position to each target.",
+                    )
+                out["end_effector"] = [
+                    self._target(item, f"task.end_effector[{i}]") for i, item in enumerate(value)
+                ]
+            else:
+                ee = self.table(table, "end_effector", prefix="task.")
+                out["end_effector"] = self._target(ee, "task.end_effector")
         if "qf" not in out and "end_effector" not in out:
             raise self.fail(
                 "task.qf",

@@ -187,8 +187,9 @@ class PointToPoint:
         Final time, fixed or free within bounds (s). Default ``(0.1, 100.0)``.
     t0 : float
         Initial time (s).
-    end_effector : EndEffectorTarget, optional
-        Final end-effector pose instead of (or besides) ``qf``.
+    end_effector : EndEffectorTarget or sequence of EndEffectorTarget, optional
+        Final end-effector pose instead of (or besides) ``qf``; several targets on distinct
+        frames (both hands of a dual-arm robot) are all met at ``tf``.
     base_attitude_final : sequence of float or float, optional
         Required final base attitude: quaternion ``[e; n]`` (spatial) or angle (planar, rad).
     max_base_rotation : float, optional
@@ -226,7 +227,7 @@ class PointToPoint:
     torque_bounds: tuple[ArrayLike, ArrayLike] | None = None
     tf: float | tuple[float, float] = (0.1, 100.0)
     t0: float = 0.0
-    end_effector: EndEffectorTarget | None = None
+    end_effector: EndEffectorTarget | Sequence[EndEffectorTarget] | None = None
     base_attitude_final: ArrayLike | None = None
     max_base_rotation: float | None = None
     base_attitude0: ArrayLike | None = None
@@ -265,7 +266,11 @@ class PointToPoint:
                 describe("task: q0", "the initial joint positions", None, "give q0=[...].")
             )
         _check_times(self.tf, self.t0)
-        if self.end_effector is not None and not isinstance(self.end_effector, EndEffectorTarget):
+        if isinstance(self.end_effector, list | tuple):
+            object.__setattr__(self, "end_effector", tuple(self.end_effector))
+        if self.end_effector is not None and not all(
+            isinstance(target, EndEffectorTarget) for target in self.targets
+        ):
             raise ProblemDefinitionError(
                 describe(
                     "task: end_effector",
@@ -292,8 +297,28 @@ class PointToPoint:
                     "give qf=[...] or end_effector=EndEffectorTarget(frame, position).",
                 )
             )
-        if self.end_effector is not None:
-            self.robot.tree.locate(self.end_effector.frame)
+        frames = [target.frame for target in self.targets]
+        if self.end_effector is not None and not frames:
+            raise ProblemDefinitionError(
+                describe(
+                    "task: end_effector",
+                    "one target or several",
+                    "an empty sequence",
+                    "give EndEffectorTarget(frame, position) or leave end_effector out.",
+                )
+            )
+        repeated = sorted({f for f in frames if frames.count(f) > 1})
+        if repeated:
+            raise ProblemDefinitionError(
+                describe(
+                    "task: end_effector",
+                    "one target per frame",
+                    f"frame '{repeated[0]}' {frames.count(repeated[0])} times",
+                    "merge the targets of that frame into one.",
+                )
+            )
+        for frame in frames:
+            self.robot.tree.locate(frame)
 
     # -- sizes and names -------------------------------------------------------------------------
 
@@ -306,6 +331,15 @@ class PointToPoint:
     def joint_labels(self) -> tuple[str, ...]:
         """Joint names made into identifiers (used in state and control names)."""
         return tuple(_identifier(n) for n in self.robot.joint_names)
+
+    @property
+    def targets(self) -> tuple[EndEffectorTarget, ...]:
+        """The end-effector targets, as a tuple (empty without one)."""
+        if self.end_effector is None:
+            return ()
+        if isinstance(self.end_effector, tuple):  # a list was made a tuple on construction
+            return self.end_effector
+        return (self.end_effector,)  # type: ignore[return-value]
 
     @property
     def tracks_attitude(self) -> bool:
@@ -549,29 +583,27 @@ class PointToPoint:
         def unit(attitude):
             return _unit_attitude(attitude, robot.planar)
 
-        if self.end_effector is not None:
-            target = self.end_effector
-            position = _floats(target.position, "task: end_effector.position", "coordinates")
+        for i, target in enumerate(self.targets):
+            where = "task: end_effector" + (f"[{i}]" if len(self.targets) > 1 else "")
+            # One target keeps the plain names; several are told apart by their frame.
+            suffix = f"_{_identifier(target.frame)}" if len(self.targets) > 1 else ""
+            position = _floats(target.position, f"{where}.position", "coordinates")
             if position.shape != (robot.position_dim,):
                 raise ProblemDefinitionError(
                     describe(
-                        "task: end_effector.position",
+                        f"{where}.position",
                         f"{robot.position_dim} coordinates (world frame, m)",
                         f"shape {position.shape}",
                         "give x, y" + ("" if robot.planar else ", z") + ".",
                     )
                 )
-            base_position = robot.functions.base_position
-            frame_position = robot.functions.frame_position(target.frame)
-            com = np.zeros(robot.position_dim)
-
-            def end_position(t0, x0, tf, xf, p):
-                q, att = xf[0:n], unit(xf[2 * n :])
-                return frame_position(q, base_position(q, att, com), att) - position
-
-            boundary.append(BoundaryConstraint("end_effector_position", end_position, 0.0))
+            boundary.append(
+                BoundaryConstraint(
+                    f"end_effector_position{suffix}", self._position_residual(target, position)
+                )
+            )
             if target.orientation is not None:
-                boundary.append(self._orientation_constraint(target))
+                boundary.append(self._orientation_constraint(target, where, suffix))
         if self.base_attitude_final is not None:
             final = _floats(
                 self.base_attitude_final, "task: base_attitude_final", "a base attitude"
@@ -646,15 +678,30 @@ class PointToPoint:
                 )
         return boundary, path
 
-    def _orientation_constraint(self, target: EndEffectorTarget) -> BoundaryConstraint:
+    def _position_residual(self, target: EndEffectorTarget, position: np.ndarray):
+        """``(t0, x0, tf, xf, p) -> frame position at tf - target`` (world frame, m)."""
+        robot, n = self.robot, self.n_joints
+        base_position = robot.functions.base_position
+        frame_position = robot.functions.frame_position(target.frame)
+        com = np.zeros(robot.position_dim)
+
+        def end_position(t0, x0, tf, xf, p):
+            q, att = xf[0:n], _unit_attitude(xf[2 * n :], robot.planar)
+            return frame_position(q, base_position(q, att, com), att) - position
+
+        return end_position
+
+    def _orientation_constraint(
+        self, target: EndEffectorTarget, where: str = "task: end_effector", suffix: str = ""
+    ) -> BoundaryConstraint:
         robot, n = self.robot, self.n_joints
         orientation = robot.functions.frame_orientation(target.frame)
         if robot.planar:
-            angles = _floats(target.orientation, "task: end_effector.orientation", "an angle")
+            angles = _floats(target.orientation, f"{where}.orientation", "an angle")
             if angles.size != 1:  # a matrix was cut to its first entry
                 raise ProblemDefinitionError(
                     describe(
-                        "task: end_effector.orientation",
+                        f"{where}.orientation",
                         "the frame's angle about z (planar robot), rad",
                         angles.tolist(),
                         "give a single number.",
@@ -662,17 +709,15 @@ class PointToPoint:
                 )
             angle = float(angles[0])
             return BoundaryConstraint(
-                "end_effector_orientation",
+                f"end_effector_orientation{suffix}",
                 lambda t0, x0, tf, xf, p: ca.sin(orientation(xf[0:n], xf[2 * n :]) - angle),
                 0.0,
             )
-        wanted = _floats(
-            target.orientation, "task: end_effector.orientation", "a matrix", flat=False
-        )
+        wanted = _floats(target.orientation, f"{where}.orientation", "a matrix", flat=False)
         if wanted.shape != (3, 3) or not np.allclose(wanted.T @ wanted, np.eye(3), atol=1e-9):
             raise ProblemDefinitionError(
                 describe(
-                    "task: end_effector.orientation",
+                    f"{where}.orientation",
                     "a 3x3 rotation matrix (world axes)",
                     np.asarray(wanted).tolist(),
                     "give an orthonormal matrix with determinant +1.",
@@ -684,7 +729,7 @@ class PointToPoint:
             attitude = _unit_attitude(xf[2 * n :], robot.planar)
             return ca.trace(ca.mtimes(wanted.T, orientation(xf[0:n], attitude)))
 
-        return BoundaryConstraint("end_effector_orientation", misalignment, 3.0)
+        return BoundaryConstraint(f"end_effector_orientation{suffix}", misalignment, 3.0)
 
     def _guess(
         self,
@@ -775,19 +820,22 @@ class PointToPoint:
         """
         from scipy.optimize import least_squares
 
-        assert self.end_effector is not None
+        assert self.targets
         robot = self.robot
-        target = np.asarray(self.end_effector.position, dtype=float).reshape(-1)
-        frame = robot.functions.frame_position(self.end_effector.frame)
+        wanted = [
+            (robot.functions.frame_position(t.frame), np.asarray(t.position, float).reshape(-1))
+            for t in self.targets
+        ]
         base = robot.functions.base_position
         att = self._attitude0()
         com = np.zeros(robot.position_dim)
         lo, hi = self._bounds(self.joint_bounds, "joint_bounds")
 
         def residual(q: np.ndarray) -> np.ndarray:
-            position = np.asarray(frame(q, base(q, att, com), att)).ravel()
+            base_at = base(q, att, com)
+            misses = [np.asarray(f(q, base_at, att)).ravel() - p for f, p in wanted]
             # A small pull towards q0 keeps the redundant joints near where they start.
-            return np.concatenate([position - target, 1e-3 * (q - q0)])
+            return np.concatenate([*misses, 1e-3 * (q - q0)])
 
         start = np.clip(q0, lo + 1e-9, hi - 1e-9)
         fit = least_squares(residual, start, bounds=(lo, hi), xtol=1e-10, max_nfev=200)
