@@ -10,6 +10,9 @@ from freefloat.io.build import build_robot, build_task
 from freefloat.io.config import parse_config
 from freefloat.planning import EndEffectorTarget, PointToPoint, Weights
 
+# The 14-joint robot's size warning is about solving it; these tests only build the task.
+pytestmark = pytest.mark.filterwarnings("ignore:robot 'dual_arm_satellite' has 14 joints")
+
 
 @pytest.fixture(scope="module")
 def dual():
