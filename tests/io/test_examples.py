@@ -5,8 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import freefloat as ff
 from freefloat.io.build import build_robot, build_setup, build_task
 from freefloat.io.config import load_config
 
@@ -46,3 +48,28 @@ def test_seed_example_states_the_paper():
     assert (config.method.intervals, config.method.degree) == (1, 10)
     assert config.method.tolerance == 1e-3
     assert config.robot == {"library": "seed_two_link"}
+
+
+@pytest.mark.slow
+def test_the_vendor_arm_example_keeps_its_urdf_limits():
+    """The UR5 example states no bounds: the URDF's limits hold at the nodes, for the torques,
+    and along the independent simulation of the optimal control (positions and rates)."""
+    from freefloat.io.run import run_config
+
+    config = load_config(Path(__file__).parents[2] / "examples" / "satellite_ur5_reach.toml")
+    run = run_config(config)  # to 1e-6, about 10 s
+    assert run.result.status is ff.Status.SOLVED
+    limits = run.robot.joint_limits
+    assert run.task.bound_sources == dict.fromkeys(
+        ("joint_bounds", "rate_bounds", "torque_bounds"), "urdf"
+    )
+    n = run.robot.n_joints
+    phase = run.result.phase()
+    lo, hi = limits.position
+    # wrist_3 rides its upper limit 2 pi at the end: at the nodes within IPOPT's bound
+    # relaxation, along the simulation within the mesh tolerance's order (its error: 2.6e-6).
+    for states, slack in ((phase.states, 1e-6), (run.simulation.states, 1e-5)):
+        assert np.all(states[:, :n] >= lo - slack) and np.all(states[:, :n] <= hi + slack)
+        assert np.all(np.abs(states[:, n : 2 * n]) <= limits.velocity + slack)
+    assert np.max(phase.states[:, n - 1]) > hi[n - 1] - 1e-3  # the limit is reached
+    assert np.all(np.abs(phase.controls) <= limits.effort + 1e-6)
