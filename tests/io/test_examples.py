@@ -1,5 +1,6 @@
-"""Every example config in examples/ loads, validates and builds its task (no solve: the
-spatial examples take minutes; their solves are recorded in docs/ and benchmarks/)."""
+"""Every example config in examples/ loads, validates and builds its task. Only the vendor arm
+is solved here (about 10 s, slow tier): the other spatial examples take minutes; their solves
+are recorded in docs/ and benchmarks/."""
 
 from __future__ import annotations
 
