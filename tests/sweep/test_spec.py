@@ -323,3 +323,19 @@ def test_keys_parse_set_and_flatten():
     assert steps is not None and set_value(data, steps, 1) is None
     assert data["a"]["new"] == {"leaf": 1}
     assert flatten("x", [[1, 2], {"y": 3}]) == {"x[0][0]": 1, "x[0][1]": 2, "x[1].y": 3}
+
+
+def test_relative_arm_urdfs_are_relative_to_the_file_naming_them(tmp_path, write_sweep):
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "configs" / "arms.toml").write_text(
+        "[robot.bus]\nmass = 500.0\nsize = [1.0, 1.0, 1.0]\n"
+        '[[robot.arms]]\nurdf = "left.urdf"\n[[robot.arms]]\nurdf = "../right.urdf"\n'
+        "[task]\nq0 = [0]\nqf = [1]\n",
+        encoding="utf-8",
+    )
+    sweep = load_sweep(write_sweep('base = "configs/arms.toml"\n[axes]\n"task.qf[0]" = [1, 2]\n'))
+    arms = sweep.cases[0].config.robot["arms"]
+    assert [a["urdf"] for a in arms] == [
+        str(tmp_path / "configs" / "left.urdf"),
+        str(tmp_path / "configs" / ".." / "right.urdf"),
+    ]

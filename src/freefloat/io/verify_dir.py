@@ -65,16 +65,9 @@ def load_solution(directory: str | Path) -> tuple[Solution, dict]:
     summary = _json_object(path / "summary.json")
     recorded = summary.get("config", {})
     recorded = recorded.get("robot", {}) if isinstance(recorded, dict) else {}
-    if (
-        "urdf" in config.robot
-        and not Path(config.robot["urdf"]).is_file()
-        and isinstance(recorded, dict)
-        and isinstance(recorded.get("urdf"), str)
-        and Path(recorded["urdf"]).is_file()
-    ):
-        # A relative URDF path in the copied config.toml points next to the results directory,
-        # not next to the original config: use the path resolved when the run was solved.
-        config = dataclasses.replace(config, robot={"urdf": recorded["urdf"]})
+    robot = _with_recorded_urdfs(config.robot, recorded)
+    if robot is not None:
+        config = dataclasses.replace(config, robot=robot)
     task = build_task(config, build_robot(config))
     problem = task.problem()
     saved = _SavedPhase(path / "solution.json", data)
@@ -133,6 +126,41 @@ def _json_object(file: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{file}: expected a JSON object, got {type(data).__name__}.")
     return data
+
+
+def _urdf_paths(robot: Any) -> list[Any]:
+    """The URDF paths of a ``[robot]`` section: ``urdf``, then each arm's, in order."""
+    if not isinstance(robot, dict):
+        return []
+    paths = [robot["urdf"]] if "urdf" in robot else []
+    arms = robot.get("arms")
+    if isinstance(arms, list):
+        paths += [arm.get("urdf") if isinstance(arm, dict) else None for arm in arms]
+    return paths
+
+
+def _with_recorded_urdfs(robot: dict[str, Any], recorded: Any) -> dict[str, Any] | None:
+    """``robot`` with the URDF paths resolved when the run was solved, when its own are gone.
+
+    A relative URDF path in the copied config.toml points next to the results directory, not
+    next to the original config. Only the paths change: the bus, the mounts, the prefixes and
+    every other key of the section stay as written (replacing the section would verify another
+    robot). ``None`` when there is nothing to replace.
+    """
+    ours, theirs = _urdf_paths(robot), _urdf_paths(recorded)
+    if (
+        not ours
+        or len(ours) != len(theirs)
+        or all(isinstance(p, str) and Path(p).is_file() for p in ours)
+        or not all(isinstance(p, str) and Path(p).is_file() for p in theirs)
+    ):
+        return None
+    out = dict(robot)
+    if "urdf" in out:
+        out["urdf"], theirs = theirs[0], theirs[1:]
+    if isinstance(out.get("arms"), list):
+        out["arms"] = [{**arm, "urdf": path} for arm, path in zip(out["arms"], theirs, strict=True)]
+    return out
 
 
 class _SavedPhase:

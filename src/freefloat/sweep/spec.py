@@ -539,12 +539,17 @@ def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
 
 
 def _absolute_urdf(data: dict[str, Any], folder: Path) -> None:
-    """Make ``robot.urdf`` absolute, relative to the file that wrote it (cases run elsewhere)."""
+    """Make ``robot.urdf`` and every ``[[robot.arms]]`` ``urdf`` absolute, relative to the file
+    that wrote them (cases run elsewhere)."""
     robot = data.get("robot")
-    if isinstance(robot, dict) and isinstance(robot.get("urdf"), str):
-        urdf = Path(robot["urdf"])
-        if not urdf.is_absolute():
-            robot["urdf"] = str((folder / urdf).absolute())
+    if not isinstance(robot, dict):
+        return
+    holders = [robot] + [arm for arm in robot.get("arms") or [] if isinstance(arm, dict)]
+    for holder in holders:
+        if isinstance(holder.get("urdf"), str):
+            urdf = Path(holder["urdf"])
+            if not urdf.is_absolute():
+                holder["urdf"] = str((folder / urdf).absolute())
 
 
 __all__ = ["MAX_CASES", "Axis", "Case", "Sweep", "case_id", "load_sweep", "parse_sweep"]
