@@ -23,6 +23,7 @@ from freefloat.mesh import Mesh
 from freefloat.nlp import IPOPT_DEFAULTS, NLPSolver
 from freefloat.ocp import Problem
 from freefloat.refinement import RefinementStep, Refiner, get_refiner
+from freefloat.refinement.between_nodes import DEFAULT_SAMPLES, BetweenNodes, check_solution
 from freefloat.refinement.warm_start import dual_values, primal_values
 from freefloat.solution import Solution, build_solution
 from freefloat.transcription import Derivatives, Radau, Scheme, guess_values, transcribe
@@ -116,6 +117,12 @@ class MeshIteration:
         What the refiner decided after this solve (e.g. ``{"p": 3, "h": 1, "merge": 2}``).
     note : str
         The refiner's reason when it stopped.
+    between_nodes : float
+        Worst excess of a state bound or path constraint between the nodes, relative to
+        ``1 + |bound|`` (:mod:`freefloat.refinement.between_nodes`; 0 when all hold, NaN when
+        the NLP failed).
+    between_nodes_where : str
+        What that excess is and where (empty when all hold).
     """
 
     iteration: int
@@ -139,6 +146,8 @@ class MeshIteration:
     warm_start: str = ""
     actions: dict = field(default_factory=dict)
     note: str = ""
+    between_nodes: float = math.nan
+    between_nodes_where: str = ""
 
     @property
     def n_intervals(self) -> int:
@@ -174,6 +183,8 @@ class MeshIteration:
             "warm_start": self.warm_start,
             "actions": dict(self.actions),
             "note": self.note,
+            "between_nodes": None if math.isnan(self.between_nodes) else self.between_nodes,
+            "between_nodes_where": self.between_nodes_where,
         }
 
 
@@ -199,6 +210,10 @@ class Result:
     failed_solution : Solution or None
         When an NLP failed after an earlier one was solved, the failed iterate (``solution``
         is then the earlier one); the diagnosis of the message reads it.
+    between_nodes : BetweenNodes or None
+        The state bounds and path constraints checked between the nodes of ``solution``
+        (:func:`freefloat.refinement.between_nodes.check_solution`). With a refiner, "solved"
+        requires its worst excess to be within the tolerance.
     """
 
     status: Status
@@ -209,6 +224,7 @@ class Result:
     stop: StopReason | None = None
     tolerance: float | None = None
     failed_solution: Solution | None = None
+    between_nodes: BetweenNodes | None = None
 
     @property
     def success(self) -> bool:
@@ -245,6 +261,7 @@ class Result:
             lines += [
                 f"points          {last.n_points}",
                 f"max error       {last.max_error:.3g}",
+                f"between nodes   {_between_line(self.between_nodes)}",
                 f"NLP size        {last.n_variables} variables, {last.n_constraints} constraints",
             ]
         lines.append(f"wall time       {self.wall_time:.3f} s")
@@ -391,6 +408,9 @@ class StopReason(enum.Enum):
     """The refiner cannot improve further (its reason is in the message)."""
     CYCLE = "cycle"
     """The refiner proposed a mesh solved before."""
+    BETWEEN_NODES = "constraints between nodes"
+    """The refiner met its tolerance, yet a bound or path constraint fails between the nodes
+    by more (an estimate that does not count them, e.g. the paper's as printed)."""
     MAX_POINTS = "max points"
     """The next mesh would exceed ``Limits.max_points``."""
     MAX_WALL_TIME = "max wall time"
@@ -413,6 +433,7 @@ _STOP_STATUS = {
     StopReason.TOLERANCE_MET: Status.SOLVED,
     StopReason.REFINER_STOPPED: Status.TOLERANCE_NOT_MET,
     StopReason.CYCLE: Status.TOLERANCE_NOT_MET,
+    StopReason.BETWEEN_NODES: Status.TOLERANCE_NOT_MET,
     StopReason.MAX_POINTS: Status.TOLERANCE_NOT_MET,
     StopReason.MAX_WALL_TIME: Status.TOLERANCE_NOT_MET,
     StopReason.MAX_MESH_ITERATIONS: Status.TOLERANCE_NOT_MET,
@@ -471,6 +492,8 @@ class SolveState:
     previous: Solution | None = None
     failed: Solution | None = None
     seen: frozenset[tuple[Mesh, ...]] = frozenset()
+    between_nodes: BetweenNodes | None = None
+    previous_between_nodes: BetweenNodes | None = None
     stop: StopReason | None = None
     status: Status = Status.FAILED
     message: str = "not started"
@@ -509,10 +532,21 @@ def _step(settings: _Settings, state: SolveState) -> SolveState:
     t_est = time.perf_counter()
     step: RefinementStep | None = None
     refiner_state, previous = state.refiner_state, state.previous
-    if settings.refiner is not None and attempt.nlp.status is Status.SOLVED:
+    between = state.between_nodes
+    solved = attempt.nlp.status is Status.SOLVED
+    if solved:
+        between = _check_between_nodes(settings, solution)
+    if settings.refiner is not None and solved:
         step = settings.refiner.step(settings.problem, solution, meshes, refiner_state)
         refiner_state, previous = step.state, solution
     row = _row(iteration, meshes, attempt, solution, step, time.perf_counter() - t_est)
+    if solved and between is not None:
+        worst = between.worst
+        row = replace(
+            row,
+            between_nodes=between.max_violation,
+            between_nodes_where="" if worst is None else worst.describe(),
+        )
     state = replace(
         state,
         refiner_state=refiner_state,
@@ -520,6 +554,8 @@ def _step(settings: _Settings, state: SolveState) -> SolveState:
         solution=solution,
         previous=previous,
         seen=state.seen | {meshes},
+        previous_between_nodes=state.between_nodes,
+        between_nodes=between if solved else None,
     )
     return _decide(settings, state, attempt.nlp, step)
 
@@ -639,6 +675,17 @@ def _decide(
     if step is None:
         return _stop(state, StopReason.NLP_SOLVED, nlp.message)
     if step.done:
+        between = state.between_nodes
+        if step.converged and between is not None and not between.holds(tolerance):
+            worst = between.worst
+            assert worst is not None
+            return _stop(
+                state,
+                StopReason.BETWEEN_NODES,
+                f"mesh tolerance {tolerance:g} met at the nodes, but between them "
+                f"{worst.describe()} > {tolerance:g}; use an error estimate that counts bounds "
+                "and path constraints (state_bounds, path_constraints)",
+            )
         if step.converged:
             return _stop(state, StopReason.TOLERANCE_MET, f"mesh tolerance {tolerance:g} met")
         return _stop(state, StopReason.REFINER_STOPPED, step.reason or "refiner stopped")
@@ -666,6 +713,27 @@ def _decide(
             f"max_mesh_iterations={limits.max_mesh_iterations} reached",
         )
     return replace(state, meshes=proposal)
+
+
+def _check_between_nodes(settings: _Settings, solution: Solution) -> BetweenNodes:
+    """The between-node check of a solved mesh, with the refiner's estimate's view of the
+    control (admissible or not) and sampling."""
+    estimate = getattr(settings.refiner, "estimate", None)
+    return check_solution(
+        solution,
+        settings.problem,
+        samples=getattr(estimate, "constraint_samples", DEFAULT_SAMPLES),
+        admissible=getattr(estimate, "admissible", True),
+    )
+
+
+def _between_line(between: BetweenNodes | None) -> str:
+    if between is None:
+        return "not checked"
+    worst = between.worst
+    if worst is None:
+        return f"every bound and path constraint holds ({between.samples} samples per interval)"
+    return f"{worst.scaled:.3g}: {worst.describe()}"
 
 
 def _stop(state: SolveState, reason: StopReason, message: str) -> SolveState:
@@ -701,6 +769,7 @@ def _nlp_failed(state: SolveState, nlp: Any, iteration: int) -> SolveState:
         message=message,
         failed=state.solution,
         solution=state.previous,
+        between_nodes=state.previous_between_nodes,
     )
 
 
@@ -738,6 +807,7 @@ def _terminate(settings: _Settings, state: SolveState) -> Result:
         wall_time=time.perf_counter() - settings.start,
         stop=state.stop,
         tolerance=getattr(settings.refiner, "tolerance", None),
+        between_nodes=state.between_nodes,
         failed_solution=state.failed,
     )
 

@@ -42,6 +42,9 @@ class PhaseSolution:
         Value of the Mayer term.
     mesh : Mesh
     layout : PhaseLayout
+    control_bounds : (ndarray, ndarray) or None
+        Lower and upper bounds of the controls: :meth:`control` projects the control
+        polynomials onto them (the admissible control between the nodes).
     """
 
     name: str
@@ -62,6 +65,7 @@ class PhaseSolution:
     layout: PhaseLayout = field(repr=False)
     discretisation: Discretisation = field(repr=False)
     scheme: object = field(repr=False)
+    control_bounds: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     @property
     def values(self) -> PhaseValues:
@@ -76,9 +80,14 @@ class PhaseSolution:
         """States at times ``t`` from each interval's state polynomial, shape ``(len(t), nx)``."""
         return self.state_at(np.atleast_1d(self.normalised(t)))
 
-    def control(self, t: np.ndarray | float) -> np.ndarray:
-        """Controls at times ``t`` from each interval's control polynomial through its nodes."""
-        return self.control_at(np.atleast_1d(self.normalised(t)))
+    def control(self, t: np.ndarray | float, *, admissible: bool = True) -> np.ndarray:
+        """Controls at times ``t`` from each interval's control polynomial through its nodes.
+
+        Between bang-bang nodes the polynomial overshoots the bounds; ``admissible`` (default)
+        projects it onto them: the control the error estimates, the between-node check and
+        the simulation use. ``admissible=False`` gives the raw polynomial.
+        """
+        return self.control_at(np.atleast_1d(self.normalised(t)), admissible=admissible)
 
     def costate(self, t: np.ndarray | float) -> np.ndarray:
         """Costates at times ``t``, interpolated through each interval's nodes."""
@@ -97,9 +106,13 @@ class PhaseSolution:
             out[mask] = basis @ self.states[self.discretisation.interval_state_points[k]]
         return out
 
-    def control_at(self, s: np.ndarray) -> np.ndarray:
-        """Controls at normalised times ``s``."""
-        return self._node_interpolant(self.controls, _times(s, f"phase '{self.name}': s"))
+    def control_at(self, s: np.ndarray, *, admissible: bool = True) -> np.ndarray:
+        """Controls at normalised times ``s`` (projected onto their bounds unless
+        ``admissible=False``, as :meth:`control`)."""
+        raw = self._node_interpolant(self.controls, _times(s, f"phase '{self.name}': s"))
+        if not admissible or self.control_bounds is None:
+            return raw
+        return np.clip(raw, self.control_bounds[0], self.control_bounds[1])
 
     def _node_interpolant(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:
         out = np.empty((s.size, table.shape[1]))
@@ -212,6 +225,10 @@ def build_solution(transcription: Transcription, result: NLPResult) -> Solution:
                 layout=play,
                 discretisation=disc,
                 scheme=transcription.scheme,
+                control_bounds=(
+                    np.array([c.bounds[0] for c in phase.controls], dtype=float),
+                    np.array([c.bounds[1] for c in phase.controls], dtype=float),
+                ),
             )
         )
     return Solution(

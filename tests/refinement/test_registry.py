@@ -76,7 +76,12 @@ def test_the_papers_exact_form_is_available():
     refiner = ff.HPAdaptive.paper()
     assert refiner.tolerance == 1e-3
     assert refiner.estimate == MidpointResidual(
-        scaling="absolute", state_bounds=False, control_jumps=False, cost=False
+        scaling="absolute",
+        admissible=False,
+        state_bounds=False,
+        path_constraints=False,
+        control_jumps=False,
+        cost=False,
     )
     spec = ff.problems.get("garg")
     result = ff.solve(spec.build(), ff.Mesh.uniform(1, 10), refiner=ff.HPAdaptive.paper(1e-6))

@@ -48,6 +48,13 @@ SUMMARY_ROWS: dict[str, tuple[str, str]] = {
     "max_mesh_error": ("Max mesh error (estimate)", ""),
     "max_simulation_error": ("Max simulation error (DOP853)", ""),
     "max_relative_simulation_error": ("Max relative simulation error", ""),
+    "max_between_node_violation": ("Worst constraint excess between nodes (relative)", ""),
+    "between_nodes": ("Between the nodes", ""),
+    "max_between_node_violation_simulation": (
+        "Worst constraint excess along the simulation (relative)",
+        "",
+    ),
+    "between_nodes_simulation": ("Along the simulation", ""),
     "wall_time_s": ("Wall time", "s"),
     "solve_wall_time_s": ("Solve wall time", "s"),
     "scheme": ("Scheme", ""),
@@ -225,7 +232,7 @@ def _header(title: str, summary: Mapping[str, Any]) -> str:
 
 def _summary_section(summary: Mapping[str, Any]) -> str:
     rows = []
-    skip = {"config", "success"}
+    skip = {"config", "success", "between_nodes_detail"}
     keys = [k for k in SUMMARY_ROWS if k in summary]
     keys += [k for k in summary if k not in SUMMARY_ROWS and k not in skip]
     for key in keys:

@@ -40,6 +40,7 @@ from freefloat._version import __version__
 from freefloat.io.atomic import write_json, write_text
 from freefloat.io.build import bounds_from
 from freefloat.io.run import Run
+from freefloat.refinement.between_nodes import BetweenNodes, check_simulation
 from freefloat.verify import base_motion
 
 DENSE_POINTS = 501
@@ -91,6 +92,7 @@ def summary(run: Run) -> dict[str, Any]:
         "max_relative_simulation_error": (
             run.simulation.max_relative_error if run.simulation else None
         ),
+        **_between_nodes(run),
         "base_rotation": _base_rotation(run),
         "wall_time_s": run.wall_time,
         "solve_wall_time_s": result.wall_time,
@@ -103,6 +105,44 @@ def summary(run: Run) -> dict[str, Any]:
         "versions": versions(),
         "config": run.config.resolved(),
     }
+
+
+def _between_nodes(run: Run) -> dict[str, Any]:
+    """The bounds and path constraints checked between the nodes: on the solution's
+    polynomials (the solve's own check) and along the independent simulation."""
+    result, sim = run.result, run.simulation
+    checks: dict[str, BetweenNodes | None] = {"interpolants": result.between_nodes}
+    checks["simulation"] = None
+    if sim is not None and sim.success and result.solution is not None:
+        sol = result.solution
+        phase, psol = sol.transcription.problem.phases[0], sol.phase(0)
+        checks["simulation"] = check_simulation(
+            phase,
+            psol.mesh,
+            psol.t0,
+            psol.tf,
+            sim.time,
+            sim.states,
+            psol.control(sim.time, admissible=False),
+            psol.parameters,
+        )
+    out: dict[str, Any] = {}
+    for suffix, check in (("", checks["interpolants"]), ("_simulation", checks["simulation"])):
+        out[f"max_between_node_violation{suffix}"] = None if check is None else check.max_violation
+        out[f"between_nodes{suffix}"] = _between_text(check)
+    out["between_nodes_detail"] = {
+        key: None if check is None else check.as_dict() for key, check in checks.items()
+    }
+    return out
+
+
+def _between_text(check: BetweenNodes | None) -> str:
+    if check is None:
+        return "not checked"
+    worst = check.worst
+    if worst is None:
+        return "every state bound and path constraint holds"
+    return worst.describe()
 
 
 def _base_rotation(run: Run) -> float | None:

@@ -34,6 +34,10 @@ class PhaseFunctions:
     continuous : casadi.Function
         ``(t[1], x[nx], u[nu], p[np]) -> (xdot[nx], path[n_path], integrands[n_int])``;
         meant to be ``map``-ped over all collocation points.
+    path : casadi.Function
+        ``(t[1], x[nx], u[nu], p[np]) -> path[n_path]`` alone: the checks between the nodes
+        evaluate the path constraints on dense samples, where the dynamics (a robot's whole
+        forward dynamics) would cost far more than the constraints.
     boundary : casadi.Function
         ``(t0, x0[nx], tf, xf[nx], p[np]) -> (mayer[1], events[n_events])``.
     path_bounds : (ndarray, ndarray)
@@ -48,6 +52,7 @@ class PhaseFunctions:
 
     continuous: ca.Function
     boundary: ca.Function
+    path: ca.Function
     path_bounds: tuple[np.ndarray, np.ndarray]
     event_bounds: tuple[np.ndarray, np.ndarray]
     path_names: tuple[str, ...]
@@ -256,6 +261,13 @@ class Phase(Immutable):
             ["t", "x", "u", "p"],
             ["xdot", "path", "integrands"],
         )
+        path_only = ca.Function(
+            f"{self.name}_path",
+            [t, x, u, p],
+            [ca.vertcat(*path) if path else ca.SX(0, 1)],
+            ["t", "x", "u", "p"],
+            ["path"],
+        )
         t0, tf = ca.SX.sym("t0"), ca.SX.sym("tf")
         x0, xf = ca.SX.sym("x0", self.n_states), ca.SX.sym("xf", self.n_states)
         args = (t0, x0, tf, xf, p)
@@ -283,6 +295,7 @@ class Phase(Immutable):
         return PhaseFunctions(
             continuous=continuous,
             boundary=boundary,
+            path=path_only,
             path_bounds=(np.array(path_lo, dtype=float), np.array(path_hi, dtype=float)),
             event_bounds=(np.array(event_lo, dtype=float), np.array(event_hi, dtype=float)),
             path_names=tuple(path_names),

@@ -37,6 +37,11 @@ from freefloat.refinement._intervals import (
     midpoint_matrices,
     node_integration_matrix,
 )
+from freefloat.refinement.between_nodes import (
+    DEFAULT_SAMPLES,
+    check_polynomials,
+    sample_matrices,
+)
 
 Scaling = Literal["relative", "absolute", "state-scale"]
 _SCALINGS = ("relative", "absolute", "state-scale")
@@ -63,6 +68,11 @@ class IntervalErrors:
     jump_side : ndarray of int, shape (n_intervals,)
         -1 (+1) where the interval's error is the jump term of its left (right) end, which only
         a split can reduce; 0 elsewhere.
+    switches : tuple of ndarray
+        Per interval, where (``tau``) its control switches between its bounds inside the
+        interval: with admissible controls the projection turns such a switch into error that
+        only a split there removes (a higher degree oscillates around it). Empty without
+        admissible controls.
     """
 
     errors: np.ndarray
@@ -71,6 +81,7 @@ class IntervalErrors:
     values: tuple[np.ndarray, ...]
     jump_rates: np.ndarray
     jump_side: np.ndarray
+    switches: tuple[np.ndarray, ...] = ()
 
     @property
     def jump_dominated(self) -> np.ndarray:
@@ -114,20 +125,23 @@ class _Estimate:
     """Options every estimate shares (see the module docstring)."""
 
     scaling: Scaling = "relative"
-    admissible: bool = False
+    admissible: bool = True
     state_bounds: bool = True
     control_jumps: bool = True
     jump_threshold: float = 0.25
     cost: bool = True
+    path_constraints: bool = True
+    constraint_samples: int = DEFAULT_SAMPLES
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
         check_positive(self.jump_threshold, f"{owner}: jump_threshold", 1.0, fix="0.25.")
+        check_int(self.constraint_samples, f"{owner}: constraint_samples", 2, 1000, fix="use 20.")
         if self.scaling not in _SCALINGS:
             raise ProblemDefinitionError(
                 describe(f"{owner}: scaling", f"one of {_SCALINGS}", self.scaling, "'relative'.")
             )
-        for flag in ("admissible", "state_bounds", "control_jumps", "cost"):
+        for flag in ("admissible", "state_bounds", "control_jumps", "cost", "path_constraints"):
             if not isinstance(getattr(self, flag), bool):
                 raise ProblemDefinitionError(
                     describe(f"{owner}: {flag}", "True or False", getattr(self, flag), "True.")
@@ -193,9 +207,6 @@ class _Estimate:
         scales: dict[int, np.ndarray] = {}
         for k, sample, fk in zip(wanted, samples, f, strict=True):
             error = self._error(poly, k, sample, fk)
-            if self.state_bounds:
-                lo, hi = _bounds(poly.phase.states)
-                error = np.maximum(error, np.maximum(sample.states - hi, lo - sample.states))
             scales[k] = self._scale(poly, np.vstack([poly.states[k], sample.states]))
             error = np.where(np.isfinite(error), error / scales[k][None, :], np.inf)
             if error.size:
@@ -206,6 +217,21 @@ class _Estimate:
                 error = np.hstack([error, cost])
                 errors[k] = max(errors[k], float(np.max(cost)))
             points[k], values[k] = sample.tau, error
+        if (self.state_bounds or self.path_constraints) and wanted:
+            # Bounds and path constraints hold at the nodes only; a sample between them beyond
+            # a bound is error of its interval (relative to the bound, as the mesh tolerance).
+            outside = check_polynomials(
+                poly,
+                wanted,
+                samples=self.constraint_samples,
+                admissible=self.admissible,
+                states=self.state_bounds,
+                path=self.path_constraints,
+                # A control polynomial's overshoot is the refiner's business only through its
+                # effect on the states: projected (admissible), or not at all.
+                controls=False,
+            ).intervals
+            errors[wanted] = np.maximum(errors[wanted], outside[wanted])
         rates = np.zeros((max(mesh.n_intervals - 1, 0), nx))
         side = np.zeros(mesh.n_intervals, dtype=int)
         if self.control_jumps and intervals is None and mesh.n_intervals > 1:
@@ -218,7 +244,39 @@ class _Estimate:
                     largest = float(np.max(jump))
                     if largest > errors[k]:
                         errors[k], component[k], side[k] = largest, int(np.argmax(jump)), where
-        return IntervalErrors(errors, component, tuple(points), tuple(values), rates, side)
+        switches = tuple(
+            self._switches(poly, k) if k in wanted and errors[k] > 0 else np.zeros(0)
+            for k in range(mesh.n_intervals)
+        )
+        return IntervalErrors(
+            errors, component, tuple(points), tuple(values), rates, side, switches
+        )
+
+    def _switches(self, poly: PhasePolynomials, k: int) -> np.ndarray:
+        """Where interval ``k``'s control polynomial crosses the middle of its bounds while the
+        projection clips it (a bang-bang switch the polynomial smooths over), as ``tau``."""
+        if not self.admissible or not poly.phase.n_controls:
+            return np.zeros(0)
+        lo, hi = _bounds(poly.phase.controls)
+        bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        if not np.any(bounded):
+            return np.zeros(0)
+        tau, _, interp_u = sample_matrices(
+            poly.scheme, poly.mesh.degrees[k], self.constraint_samples
+        )
+        u = (interp_u @ poly.controls[k])[:, bounded]
+        lo, hi = lo[bounded], hi[bounded]
+        width = hi - lo
+        clipped = np.max(np.maximum(u - hi, lo - u) / width, axis=0) > 1e-3
+        spans = (np.max(u, axis=0) - np.min(u, axis=0)) / width > self.jump_threshold
+        found: list[float] = []
+        for j in np.flatnonzero(clipped & spans):
+            side = u[:, j] - 0.5 * (lo[j] + hi[j])
+            for i in np.flatnonzero(side[:-1] * side[1:] < 0):
+                # Linear interpolation between the two samples around the crossing.
+                a, b = side[i], side[i + 1]
+                found.append(float(tau[i] + (tau[i + 1] - tau[i]) * a / (a - b)))
+        return np.unique(np.round(found, 6))
 
     def _cost_errors(
         self,
@@ -323,15 +381,25 @@ class MidpointResidual(_Estimate):
         ``"relative"`` (default) divides state ``i``'s residual by ``1 + max |x_i|`` over the
         interval, so one tolerance means the same for states of any magnitude.
     admissible : bool
-        Evaluate the dynamics with the interpolated control projected onto its bounds.
-        freefloat's option, off by default: the control polynomial through bang-bang node values
-        overshoots its bounds between the nodes, and projecting it makes every switch inside an
-        interval an error of first order in the width. Measured over the library problems it
-        doubled the IPOPT iterations and mesh iterations (free-flying robot: 26 mesh iterations
-        instead of 13) for no gain in the objective (``docs/refinement.md``).
+        Evaluate the dynamics (and the path constraints) with the interpolated control
+        projected onto its bounds (default): that projection is the control a solution
+        delivers and the simulation applies. The control polynomial through bang-bang node
+        values overshoots its bounds between the nodes; projected, the switch it smooths over
+        shows as state error, which only a finer mesh removes. Without it the estimate sees
+        the overshooting polynomial, which can satisfy the dynamics to rounding while no
+        admissible control does (a minimum-time problem with GPM reported "solved" 3.4e-3
+        above its optimum that way).
     state_bounds : bool
-        Count the state polynomial's excursions outside the state bounds at the evaluation
-        points as error (default): constraints are enforced only at the nodes.
+        Count the state polynomial's excursions outside the state bounds between the nodes as
+        error of their interval (default): bounds are enforced only at the nodes. Checked on
+        ``constraint_samples`` equispaced points per interval, relative to ``1 + |bound|``
+        (:mod:`freefloat.refinement.between_nodes`).
+    path_constraints : bool
+        The same for the path constraints, evaluated with the (admissible) interpolated
+        control (default).
+    constraint_samples : int
+        Equispaced points per interval where bounds and path constraints are checked.
+        Default 20.
     control_jumps : bool
         Charge each interval with its width times the jump of ``f`` caused by a control jump at
         its ends (default; see :meth:`jump_rates`). Without it, a switch the mesh pinned to a
@@ -383,7 +451,8 @@ class IntegrationError(_Estimate):
 
     Parameters
     ----------
-    scaling, admissible, state_bounds, control_jumps, jump_threshold, cost
+    scaling, admissible, state_bounds, control_jumps, jump_threshold, cost, path_constraints, \
+    constraint_samples
         As :class:`MidpointResidual`; ``"relative"`` is Patterson et al.'s eq. (31).
     extra_points : int
         ``M - N``; Patterson et al. use 1. More points sample the control polynomial more densely

@@ -102,11 +102,17 @@ class HPAdaptive:
 
     @classmethod
     def paper(cls, tolerance: float = 1e-3, **options: Any) -> HPAdaptive:
-        """The paper's method with its estimate as printed: the absolute midpoint residual,
-        without freefloat's cost, state-bound and control-jump terms (``options``: the other
+        """The paper's method with its estimate as printed: the absolute midpoint residual of
+        the raw control polynomial, without freefloat's cost, between-node constraint and
+        control-jump terms (``options``: the other
         fields, e.g. ``r_max``). The seed experiment uses ``tolerance=1e-3``."""
         estimate = MidpointResidual(
-            scaling="absolute", state_bounds=False, control_jumps=False, cost=False
+            scaling="absolute",
+            admissible=False,
+            state_bounds=False,
+            path_constraints=False,
+            control_jumps=False,
+            cost=False,
         )
         return cls(tolerance=tolerance, estimate=estimate, **options)
 
@@ -131,6 +137,14 @@ class HPAdaptive:
             e = float(errors.errors[k])
             if e <= self.tolerance:
                 out.add(hi, n)
+                continue
+            switches = errors.switches[k] if errors.switches else np.zeros(0)
+            inside = switches[(switches > -0.98) & (switches < 0.98)]
+            if inside.size and (hi - lo) * 0.01 >= self.min_width:
+                # freefloat's addition: a bang-bang switch inside the interval (seen through
+                # the admissible control) gets a breakpoint, so that each side holds its bound.
+                out.add_split(lo, hi, inside, [n] * (inside.size + 1))
+                out.actions["h"] += 1
                 continue
             grid, first, second = curvature_matrices(poly.scheme, n, self.curvature_points)
             x = poly.states[k][:, int(errors.component[k])]

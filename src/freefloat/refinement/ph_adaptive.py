@@ -122,7 +122,8 @@ class PHAdaptive:
         while k < mesh.n_intervals:
             n, lo, hi = mesh.degrees[k], b[k], b[k + 1]
             if e[k] > self.tolerance:
-                self._refine(out, lo, hi, n, float(e[k]), int(errors.jump_side[k]))
+                switches = errors.switches[k] if errors.switches else np.zeros(0)
+                self._refine(out, lo, hi, n, float(e[k]), int(errors.jump_side[k]), switches)
                 k += 1
                 continue
             if not quiet[k]:
@@ -154,8 +155,23 @@ class PHAdaptive:
         return out
 
     def _refine(
-        self, out: PhasePlan, lo: float, hi: float, n: int, error: float, jump: int
+        self,
+        out: PhasePlan,
+        lo: float,
+        hi: float,
+        n: int,
+        error: float,
+        jump: int,
+        switches: np.ndarray | None = None,
     ) -> None:
+        switches = np.zeros(0) if switches is None else switches
+        inside = switches[(switches > -0.98) & (switches < 0.98)]
+        if inside.size and (hi - lo) * 0.01 >= self.min_width:
+            # A bang-bang switch inside the interval: a breakpoint there lets each side hold its
+            # bound (a higher degree only oscillates around the switch).
+            out.add_split(lo, hi, inside, [n] * (inside.size + 1))
+            out.actions["h"] += 1
+            return
         # A jump-dominated error shrinks only with the width: always split those.
         raised = n + ph_degree_increase(error, self.tolerance, n)
         if raised <= self.max_degree and not jump:
