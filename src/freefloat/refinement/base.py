@@ -70,7 +70,9 @@ class RefinementStep:
 class Refiner(Protocol):
     """A mesh refinement strategy (see the module docstring for the contract)."""
 
-    tolerance: float
+    # Read-only, so a frozen dataclass (every refiner here) satisfies the protocol for pyright.
+    @property
+    def tolerance(self) -> float: ...
 
     def init(self, problem: Problem, meshes: tuple[Mesh, ...]) -> Any:
         """State before the first solve."""

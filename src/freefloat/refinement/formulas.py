@@ -12,6 +12,10 @@ Patterson, Hager & Rao (Optim. Control Appl. Meth. 36(4), 2015, §4):
 * degree increase ``P = ceil(log_N(e_max / eps))``;
 * when ``N + P`` exceeds ``N_max``: ``B = max(ceil((N + P) / N_min), 2)`` equal subintervals of
   ``N_min`` nodes each.
+
+freefloat's stopping test for the p-only refiner (not in either paper): the measured convergence
+rate of a sequence of degree increases, in decades of error per added node, and the degree it
+projects for the tolerance.
 """
 
 from __future__ import annotations
@@ -126,3 +130,55 @@ def jump_split_points(side: int, error: float, tolerance: float, pieces: int) ->
     rest = np.linspace(-1.0, edge, pieces)[1:]
     taus = rest if side > 0 else -rest[::-1]
     return np.asarray(taus, dtype=float)
+
+
+def p_convergence_rate(
+    history: tuple[tuple[int, float], ...], window: int
+) -> tuple[float, int, float, float] | None:
+    """Decades of error gained per added node over the last ``window`` solves of a p sequence.
+
+    ``history`` holds ``(degree, largest error)`` per solve, oldest first. The rate compares the
+    smallest error before the window (``e_then``, at degree ``N_then``) with the smallest error
+    inside it (``e_now``), over the degrees added since, up to the latest degree ``N_last``:
+    ``rate = log10(e_then / e_now) / (N_last - N_then)``. Taking the smallest error on each side
+    keeps one lucky (or unlucky) solve of an oscillating sequence from deciding; measuring up to
+    the latest degree charges the nodes that did not help. A geometric convergence
+    ``e ~ rho^-N`` gives ``log10(rho)``; an error that stopped falling gives 0 or less.
+
+    Parameters
+    ----------
+    history : tuple of (int, float)
+        ``(degree, error)`` per solve.
+    window : int
+        Solves in the recent part, ``>= 1``.
+
+    Returns
+    -------
+    tuple of (float, int, float, float) or None
+        ``(rate, N_then, e_then, e_now)``, or None when the history is shorter than
+        ``window + 1`` solves or the degree has not grown since ``N_then``.
+    """
+    if window < 1 or len(history) < window + 1:
+        return None
+    before, recent = history[:-window], history[-window:]
+    n_then, e_then = min(before, key=lambda row: row[1])
+    e_now = min(row[1] for row in recent)
+    n_last = history[-1][0]
+    if n_last <= n_then or not (math.isfinite(e_then) and math.isfinite(e_now)):
+        return None
+    tiny = np.finfo(float).tiny
+    rate = math.log10(max(e_then, tiny) / max(e_now, tiny)) / (n_last - n_then)
+    return rate, n_then, e_then, e_now
+
+
+def projected_degree(degree: int, error: float, tolerance: float, rate: float) -> float:
+    """Degree at which ``error`` reaches ``tolerance`` at ``rate`` decades per node.
+
+    ``degree + log10(error / tolerance) / rate``; ``inf`` for a rate that is not positive and
+    ``degree`` when the error already meets the tolerance.
+    """
+    if error <= tolerance:
+        return float(degree)
+    if not rate > 0:
+        return math.inf
+    return degree + math.log10(error / tolerance) / rate
