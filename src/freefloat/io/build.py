@@ -114,6 +114,8 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
         "t0",
         "max_joints",
         "guess",
+        "momentum",
+        "initial_base_twist",
     ):
         if key in t:
             kwargs[key] = t[key]

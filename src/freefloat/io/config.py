@@ -13,7 +13,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [[robot.arms]]     urdf, mount_position, mount_rpy, prefix   (one table per arm)
     [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
                        base_attitude0, base_attitude_final, max_base_rotation, max_joints,
-                       guess ("linear" | "min-jerk", default "linear")
+                       guess ("linear" | "min-jerk", default "linear"),
+                       momentum (world axes) | initial_base_twist (base frame)
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation ([[task.end_effector]]: several targets)
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
@@ -24,6 +25,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [method.options]   refiner options (e.g. r_max)
     [ipopt]            IPOPT options (numbers and named values; none that names a file)
     [output]           directory, figures, animation
+    [target]           mass, inertia, position, attitude, velocity, angular_velocity,
+                       grapple_point, grasp_axis   (a tumbling body; carried on the Config)
 """
 
 from __future__ import annotations
@@ -37,9 +40,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from freefloat._core.checks import check_bool, check_int, check_keys, did_you_mean, shown
-from freefloat._core.errors import ConfigError, FreefloatError, describe, excerpt, shorten
+from freefloat._core.errors import (
+    ConfigError,
+    FreefloatError,
+    ModelError,
+    describe,
+    excerpt,
+    shorten,
+)
 from freefloat.io.expressions import evaluate
+from freefloat.models.target import TargetBody
 from freefloat.planning.point_to_point import GUESSES
 from freefloat.refinement.registry import METHODS as _NAMED_METHODS
 
@@ -52,7 +65,7 @@ METHODS: dict[str, dict[str, str]] = {
 """Named methods for ``--method`` / ``--methods``: a scheme and a refiner, the same names as
 :func:`freefloat.get_method` (:data:`freefloat.refinement.METHODS`)."""
 
-_SECTIONS = ("robot", "task", "method", "ipopt", "output")
+_SECTIONS = ("robot", "task", "method", "ipopt", "output", "target")
 _ROBOT_KEYS = ("library", "urdf", "planar", "arms", "bus", "mimic", "mount_position", "mount_rpy")
 _ROBOT_SOURCES = ("library", "urdf", "planar", "arms")
 _BUS_KEYS = ("mass", "size", "inertia", "com", "name")
@@ -77,6 +90,18 @@ _TASK_KEYS = (
     "max_base_rotation",
     "max_joints",
     "guess",
+    "momentum",
+    "initial_base_twist",
+)
+_TARGET_KEYS = (
+    "mass",
+    "inertia",
+    "position",
+    "attitude",
+    "velocity",
+    "angular_velocity",
+    "grapple_point",
+    "grasp_axis",
 )
 _WEIGHT_KEYS = ("time", "effort", "base")
 _EE_KEYS = ("frame", "position", "orientation")
@@ -157,6 +182,9 @@ class Config:
     text : str
         The TOML text it was parsed from: what a results directory records as ``config.toml``
         (the file may change on disk while the run goes on).
+    target : TargetBody or None
+        The tumbling body of ``[target]``, validated (``None`` without the section). No task
+        uses it yet: it is carried for a capture task.
     """
 
     path: Path
@@ -166,6 +194,7 @@ class Config:
     ipopt: dict[str, Any]
     output: dict[str, Any]
     text: str = field(default="", repr=False, compare=False)
+    target: TargetBody | None = None
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for summary.json)."""
@@ -174,7 +203,7 @@ class Config:
             "intervals": method.pop("intervals"),
             "degree": method.pop("degree"),
         }
-        return {
+        resolved = {
             "file": str(self.path),
             "robot": self.robot,
             "task": self.task,
@@ -182,6 +211,9 @@ class Config:
             "ipopt": self.ipopt,
             "output": self.output,
         }
+        if self.target is not None:
+            resolved["target"] = _target_data(self.target)
+        return resolved
 
     def with_method(self, name: str | None = None, tolerance: float | None = None) -> Config:
         """A copy with a named method (:data:`METHODS`) and/or a tolerance applied."""
@@ -203,6 +235,11 @@ class Config:
                 )
             method = MethodConfig(**{**method.__dict__, "tolerance": tolerance})
         return dataclasses.replace(self, method=method)
+
+
+def _target_data(target: TargetBody) -> dict[str, Any]:
+    """A target as plain data (summary.json): the keys of ``[target]``, SI units."""
+    return {key: np.asarray(getattr(target, key)).tolist() for key in _TARGET_KEYS}
 
 
 def _refiner_fields(method: str) -> set[str]:
@@ -340,6 +377,7 @@ def parse_config(text: str, path: str | Path = "<config>") -> Config:
         ipopt=reader.ipopt(reader.table(data, "ipopt", optional=True)),
         output=reader.output(reader.table(data, "output", optional=True)),
         text=text,
+        target=reader.target(data["target"]) if "target" in data else None,
     )
 
 
@@ -712,6 +750,29 @@ class _Reader:
             out["max_joints"] = self.integer(table["max_joints"], "task.max_joints", 1, 100_000)
         if "guess" in table:
             out["guess"] = self.string(table["guess"], "task.guess", GUESSES)
+        if "momentum" in table and "initial_base_twist" in table:
+            raise self.fail(
+                "task.momentum",
+                "at most one of momentum and initial_base_twist (the twist gives the momentum)",
+                "<both>",
+                "remove one of the two keys.",
+            )
+        for key, what, example in (
+            ("momentum", "[p; L] in world axes", "[0, 0, 2.0] (planar: p_x, p_y, L_z)"),
+            ("initial_base_twist", "[v0; w0] in the base frame", "[0, 0, 0.1] (planar)"),
+        ):
+            if key in table:
+                value = table[key]
+                # The robot (planar or spatial) is not built yet: its size is checked by the
+                # task, whose message build_task reports under this file's task section.
+                if not isinstance(value, list) or len(value) not in (3, 6):
+                    raise self.fail(
+                        f"task.{key}",
+                        f"3 numbers (planar robot) or 6 (spatial robot): {what}",
+                        value,
+                        f"e.g. {key} = {example}.",
+                    )
+                out[key] = self.vector(value, f"task.{key}")
         weights = self.table(table, "weights", optional=True, prefix="task.")
         self.keys(weights, _WEIGHT_KEYS, "task.weights.")
         out["weights"] = {
@@ -741,6 +802,42 @@ class _Reader:
                 "add qf = [...] or [task.end_effector].",
             )
         return out
+
+    def target(self, table: Any) -> TargetBody:
+        """The ``[target]`` table as a validated :class:`~freefloat.models.TargetBody`."""
+        if not isinstance(table, dict):
+            raise self.fail("target", "a table", table, "write it as [target].")
+        self.keys(table, _TARGET_KEYS, "target.")
+        for required, example in (("mass", "mass = 800"), ("inertia", "inertia = [120, 150, 90]")):
+            if required not in table:
+                raise self.fail(
+                    f"target.{required}",
+                    "the target's mass (kg)"
+                    if required == "mass"
+                    else "its inertia about the CoM, body axes (kg m^2)",
+                    "<missing>",
+                    f"add {example}.",
+                )
+        values: dict[str, Any] = {"mass": self.finite(table["mass"], "target.mass")}
+        inertia = table["inertia"]
+        if isinstance(inertia, list) and inertia and all(isinstance(r, list) for r in inertia):
+            values["inertia"] = [
+                self.vector(row, f"target.inertia[{i}]") for i, row in enumerate(inertia)
+            ]
+        else:
+            values["inertia"] = self.vector(inertia, "target.inertia")
+        for key in _TARGET_KEYS[2:]:
+            if key in table:
+                values[key] = self.vector(table[key], f"target.{key}")
+        try:
+            return TargetBody(**values)
+        except ModelError as error:
+            # The model names "target: <key>: ..."; here it is this file's target.<key>.
+            text = str(error)
+            match = re.match(r"target: (\w+): ", text)
+            key, rest = (match.group(1), text[match.end() :]) if match else ("", text)
+            where = self.where(f"target.{key}" if key else "target")
+            raise ConfigError(f"{where}: {rest}") from None
 
     def method(self, table: dict[str, Any]) -> MethodConfig:
         self.keys(table, _METHOD_KEYS, "method.")

@@ -28,6 +28,7 @@ from freefloat.models.quaternion import (
 )
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
+from freefloat.models.target import TargetBody, TargetFunctions, TargetState, TargetTrajectory
 from freefloat.models.tree import Body, Frame, Joint, JointLimits, KinematicTree, Placement
 
 __all__ = [
@@ -41,6 +42,10 @@ __all__ = [
     "Placement",
     "RobotExpressions",
     "RobotFunctions",
+    "TargetBody",
+    "TargetFunctions",
+    "TargetState",
+    "TargetTrajectory",
     "combine_bodies",
     "from_dh",
     "normalize",

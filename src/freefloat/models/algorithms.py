@@ -45,6 +45,7 @@ __all__ = [
     "attitude_derivative",
     "base_angular_velocity",
     "base_linear_velocity",
+    "base_momentum",
     "base_position",
     "base_twist",
     "base_twist_matrix",
@@ -60,6 +61,7 @@ __all__ = [
     "joint_accelerations_schur",
     "mass_matrix",
     "momentum",
+    "momentum_world",
     "quaternion_derivative",
     "reduced_coriolis",
     "system_com",
@@ -224,6 +226,42 @@ def momentum(robot: FreeFloatingRobot, q: AnyExpr, qd: AnyExpr, base_twist: AnyE
         robot.tree, _kin(robot, q), kinematics.column(qd), _expand(robot, base_twist)
     )
     return _reduce(robot, h)
+
+
+def momentum_world(
+    robot: FreeFloatingRobot,
+    q: AnyExpr,
+    qd: AnyExpr,
+    base_twist: AnyExpr,
+    base_attitude: AnyExpr,
+) -> AnyExpr:
+    """Total momentum ``[p; L_com]`` (k, 1) in **world** axes, for a base attitude.
+
+    ``diag(R0, R0)`` times :func:`momentum`: free floating, this is the vector that stays
+    constant along a motion (no external force or torque; the angular part is taken about the
+    system CoM, which moves at ``p / M``).
+    """
+    h = rigid_momentum.total_momentum(
+        robot.tree, _kin(robot, q), kinematics.column(qd), _expand(robot, base_twist)
+    )
+    rotation = _attitude_matrix(robot, base_attitude)
+    return _reduce(robot, ca.vertcat(ca.mtimes(rotation, h[0:3]), ca.mtimes(rotation, h[3:6])))
+
+
+def base_momentum(
+    robot: FreeFloatingRobot, base_attitude: AnyExpr, world_momentum: AnyExpr
+) -> AnyExpr:
+    """A world-axes momentum ``[p; L_com]`` (k, 1) in base axes: ``diag(R0^T, R0^T) h_world``.
+
+    What :func:`base_twist` and :func:`joint_accelerations` take as ``momentum`` when the
+    conserved (world) momentum of a task is given. The quaternion need not have unit norm
+    (:func:`~freefloat.models.quaternion.quaternion_to_rotation` normalises it), so an
+    integrated attitude state can be passed as it is. Planar: ``p`` turns by ``-theta``,
+    ``L_z`` is unchanged.
+    """
+    h = _expand(robot, world_momentum)
+    rotation_t = _attitude_matrix(robot, base_attitude).T
+    return _reduce(robot, ca.vertcat(ca.mtimes(rotation_t, h[0:3]), ca.mtimes(rotation_t, h[3:6])))
 
 
 def system_com(robot: FreeFloatingRobot, q: AnyExpr) -> AnyExpr:

@@ -306,6 +306,28 @@ class FreeFloatingRobot:
         """
         return self._evaluate("momentum", q=q, qd=qd, base_twist=base_twist)
 
+    def momentum_world(
+        self, q: object, qd: object, base_twist: object, base_attitude: object | None = None
+    ) -> np.ndarray:
+        """Total momentum ``[p; L_com]`` (6,) (planar (3,)) of a motion, **world** axes.
+
+        :meth:`momentum` rotated by the base attitude (default identity): the conserved
+        quantity of a free-floating motion.
+        """
+        return self._evaluate(
+            "momentum_world", q=q, qd=qd, base_twist=base_twist, base_attitude=base_attitude
+        )
+
+    def base_momentum(self, base_attitude: object, world_momentum: object) -> np.ndarray:
+        """A world-axes momentum ``[p; L_com]`` expressed in base axes, for a base attitude.
+
+        Pass the result as ``momentum=`` to :meth:`base_twist` or :meth:`joint_accelerations`
+        when the conserved momentum is known in the inertial frame.
+        """
+        return self._evaluate(
+            "base_momentum", base_attitude=base_attitude, world_momentum=world_momentum
+        )
+
     def system_com(
         self, q: object, base_position: object | None = None, base_attitude: object | None = None
     ) -> np.ndarray:

@@ -91,6 +91,8 @@ def _identity(robot: FreeFloatingRobot) -> np.ndarray:
 _PER_JOINT = ("one entry per joint", "one entry per joint")
 _TWIST = ("[v0 (3), w0 (3)] in the base frame", "[v_x, v_y, w_z]")
 _ACCELERATION = ("[a0 (3), alpha0 (3)] in the base frame", "[a_x, a_y, alpha_z]")
+_MOMENTUM = ("[p (3), L_com (3)] in base axes", "[p_x, p_y, L_z] in base axes")
+_WORLD_MOMENTUM = ("[p (3), L_com (3)] in world axes", "[p_x, p_y, L_z] in world axes")
 _QUATERNION = "a quaternion [e_x, e_y, e_z, n]"
 _ATTITUDE = (_QUATERNION, "the base angle about z, rad")
 _OMEGA = ("base angular velocity", "base angular velocity")
@@ -102,7 +104,8 @@ ARGUMENTS: dict[str, Argument] = {
     "qd": Argument("qd", lambda r: r.n_joints, _PER_JOINT),
     "qdd": Argument("qdd", lambda r: r.n_joints, _PER_JOINT),
     "tau": Argument("tau", lambda r: r.n_joints, _PER_JOINT),
-    MOMENTUM: Argument("h", lambda r: r.twist_dim, _TWIST),
+    MOMENTUM: Argument("h", lambda r: r.twist_dim, _MOMENTUM),
+    "world_momentum": Argument("h_world", lambda r: r.twist_dim, _WORLD_MOMENTUM),
     "base_twist": Argument("twist", lambda r: r.twist_dim, _TWIST),
     "base_acceleration": Argument("base_acceleration", lambda r: r.twist_dim, _ACCELERATION),
     "base_position": Argument("base_position", lambda r: r.position_dim, _POSITION, _origin),
@@ -181,6 +184,8 @@ QUANTITIES: dict[str, Quantity] = {
         Quantity(algorithms.base_linear_velocity, "v0"),
         Quantity(algorithms.base_twist_matrix, "B", "matrix"),
         Quantity(algorithms.momentum, "h"),
+        Quantity(algorithms.momentum_world, "h_world"),
+        Quantity(algorithms.base_momentum, "h"),
         Quantity(algorithms.system_com, "com"),
         Quantity(algorithms.system_com_world, "com"),
         Quantity(algorithms.base_position, "p0"),

@@ -7,7 +7,11 @@ cost of all three terms (seed-spec §3 resolves the paper's omission of ``gamma 
 
     J = alpha (tf - t0) + beta int u^T u dt + gamma int w0^T w0 dt
 
-where ``w0`` is the base angular velocity under zero total momentum.
+where ``w0`` is the base angular velocity (under zero total momentum unless the task gives one).
+
+A nonzero total momentum (``momentum`` in world axes, or an ``initial_base_twist``) is constant in
+the inertial frame: the dynamics see it in base axes, ``diag(R0^T, R0^T) h_world`` with ``R0``
+from the base attitude, which the state then carries; the system CoM drifts at ``p / M``.
 """
 
 from __future__ import annotations
@@ -214,6 +218,20 @@ class PointToPoint:
         it ends in a worse local minimum (7-DOF reach: J = 0.0796 against 0.0753; UR5 reach:
         0.281 against 0.264; ``benchmarks/results/spatial.md``), so it is not the default.
         Either is clipped into the bounds.
+    momentum : sequence of float, optional
+        Total momentum of the robot, constant in the inertial frame: ``[p (3); L (3)]`` (planar
+        ``[p_x, p_y, L_z]``), **world axes**, the angular part about the system CoM (kg m/s,
+        kg m^2/s). A robot that has not yet stopped tumbling, or one that keeps the momentum a
+        target's capture gave it. Default ``None``: zero, the paper's case (the NLP is then the
+        same as without this option). With a nonzero momentum the state carries the base
+        attitude (the momentum in base axes depends on it), ``J3`` integrates the base angular
+        velocity the momentum causes, and the system CoM moves at ``p / M``: end-effector
+        targets are world positions at ``tf`` in the frame whose origin is the system CoM at
+        ``t0``.
+    initial_base_twist : sequence of float, optional
+        Instead of ``momentum``: the base twist at ``t0`` (``[v0; w0]``, base frame, the model's
+        convention; planar ``[v_x, v_y, w_z]``), from which the momentum follows with ``q0``,
+        ``qd0`` and ``base_attitude0`` (:attr:`world_momentum`). Give one of the two at most.
     """
 
     robot: FreeFloatingRobot
@@ -234,6 +252,8 @@ class PointToPoint:
     name: str = "motion"
     max_joints: int = MAX_JOINTS
     guess: str = "linear"
+    momentum: ArrayLike | None = None
+    initial_base_twist: ArrayLike | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, FreeFloatingRobot):
@@ -319,6 +339,16 @@ class PointToPoint:
             )
         for frame in frames:
             self.robot.tree.locate(frame)
+        if self.momentum is not None and self.initial_base_twist is not None:
+            raise ProblemDefinitionError(
+                describe(
+                    "task: momentum, initial_base_twist",
+                    "at most one of the two (the twist determines the momentum)",
+                    "both",
+                    "give momentum=[...] (world axes) or initial_base_twist=[...], not both.",
+                )
+            )
+        self.world_momentum  # noqa: B018 - validated now, with the task's own message
 
     # -- sizes and names -------------------------------------------------------------------------
 
@@ -343,12 +373,76 @@ class PointToPoint:
 
     @property
     def tracks_attitude(self) -> bool:
-        """True when the state carries the base attitude (the task needs the base pose)."""
+        """True when the state carries the base attitude (the task needs the base pose).
+
+        A nonzero :attr:`world_momentum` needs it too: its base-axes value depends on it.
+        """
         return (
             self.end_effector is not None
             or self.base_attitude_final is not None
             or self.max_base_rotation is not None
+            or self.has_momentum
         )
+
+    @property
+    def world_momentum(self) -> np.ndarray:
+        """The conserved total momentum ``[p; L_com]`` (k,), world axes (zero by default).
+
+        ``momentum`` as given, or the momentum of ``initial_base_twist`` at ``t0``:
+        ``diag(R0, R0) h(q0, qd0, twist0)`` with ``R0`` from ``base_attitude0``.
+        """
+        memo = self.__dict__.get("_world_momentum")
+        if memo is None:
+            memo = self._world_momentum_of_fields()
+            memo.setflags(write=False)
+            # A frozen dataclass: the memo goes into __dict__ directly, as for the phase.
+            self.__dict__["_world_momentum"] = memo
+        return memo
+
+    def _world_momentum_of_fields(self) -> np.ndarray:
+        robot = self.robot
+        k = robot.twist_dim
+        layout = "[p_x, p_y, L_z]" if robot.planar else "[p_x, p_y, p_z, L_x, L_y, L_z]"
+        if self.initial_base_twist is not None:
+            twist = _floats(self.initial_base_twist, "task: initial_base_twist", "a base twist")
+            if twist.shape != (k,):
+                raise ProblemDefinitionError(
+                    describe(
+                        "task: initial_base_twist",
+                        f"{k} numbers "
+                        + ("[v_x, v_y, w_z]" if robot.planar else "[v0 (3), w0 (3)]")
+                        + " in the base frame (m/s, rad/s)",
+                        twist.tolist(),
+                        f"give {k} numbers"
+                        + (" (a planar robot)." if robot.planar else " (a spatial robot)."),
+                    )
+                )
+            q0, qd0 = self._vector(self.q0, "q0"), self._vector(self.qd0, "qd0")
+            return robot.momentum_world(q0, qd0, twist, self._attitude0())
+        if self.momentum is None:
+            return np.zeros(k)
+        value = _floats(self.momentum, "task: momentum", "a momentum")
+        if value.shape != (k,):
+            raise ProblemDefinitionError(
+                describe(
+                    "task: momentum",
+                    f"{k} numbers {layout}: linear momentum (kg m/s) and angular momentum about "
+                    "the system CoM (kg m^2/s), world axes",
+                    value.tolist(),
+                    f"give {k} numbers" + (" (a planar robot)." if robot.planar else "."),
+                )
+            )
+        return value
+
+    @property
+    def has_momentum(self) -> bool:
+        """True when the total momentum is not zero (the dynamics then take it)."""
+        return bool(np.any(self.world_momentum != 0))
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        """Velocity of the system CoM (world, m/s), ``p / M``: constant (zero by default)."""
+        return self.world_momentum[: self.robot.position_dim] / self.robot.total_mass
 
     def _vector(self, value: ArrayLike | None, name: str, default: float = 0.0) -> np.ndarray:
         n = self.n_joints
@@ -512,24 +606,30 @@ class PointToPoint:
                     for i, name in enumerate(names)
                 ]
         controls = [Control(f"tau_{labels[j]}", bounds=(u_lo[j], u_hi[j])) for j in range(n)]
-        accelerations = robot.functions.joint_accelerations
-        omega_of = robot.functions.base_angular_velocity
         attitude_rate = robot.functions.attitude_derivative
         tracks = self.tracks_attitude
+        if self.has_momentum:
+            dynamics, omega_of = self._momentum_dynamics()
+        else:
+            accelerations = robot.functions.joint_accelerations
+            zero_omega = robot.functions.base_angular_velocity
 
-        def dynamics(t, x, u, p):
-            q, qd = x[0:n], x[n : 2 * n]
-            rates = [qd, accelerations(q, qd, u)]
-            if tracks:
-                rates.append(attitude_rate(x[2 * n :], omega_of(q, qd)))
-            return ca.vertcat(*rates)
+            def omega_of(x):
+                return zero_omega(x[0:n], x[n : 2 * n])
+
+            def dynamics(t, x, u, p):
+                q, qd = x[0:n], x[n : 2 * n]
+                rates = [qd, accelerations(q, qd, u)]
+                if tracks:
+                    rates.append(attitude_rate(x[2 * n :], zero_omega(q, qd)))
+                return ca.vertcat(*rates)
 
         w = self.weights
         lagrange = {}
         if w.effort:
             lagrange["effort"] = lambda t, x, u, p: w.effort * ca.sumsqr(u)
         if w.base:
-            lagrange["base"] = lambda t, x, u, p: w.base * ca.sumsqr(omega_of(x[0:n], x[n : 2 * n]))
+            lagrange["base"] = lambda t, x, u, p: w.base * ca.sumsqr(omega_of(x))
         mayer = (lambda t0, x0, tf, xf, p: w.time * (tf - t0)) if w.time else None
         boundary, path = self._targets(att0)
         tf = self.tf
@@ -546,6 +646,32 @@ class PointToPoint:
             path_constraints=path,
             guess=self._guess(q0, qf, qd0, qdf, att0),
         )
+
+    def _momentum_dynamics(self):
+        """``(dynamics(t, x, u, p), omega_of(x))`` under the task's nonzero world momentum.
+
+        The momentum enters in base axes, rotated by the attitude state (a quaternion need not
+        have unit norm here: the rotation normalises it), so the base kinematics follow it.
+        """
+        robot, n = self.robot, self.n_joints
+        functions = robot.functions
+        accelerations = functions.joint_accelerations_with_momentum
+        omega_with = functions.base_angular_velocity_with_momentum
+        in_base = functions.base_momentum
+        attitude_rate = functions.attitude_derivative
+        h_world = ca.DM(self.world_momentum)
+
+        def omega_of(x):
+            return omega_with(x[0:n], x[n : 2 * n], in_base(x[2 * n :], h_world))
+
+        def dynamics(t, x, u, p):
+            q, qd, attitude = x[0:n], x[n : 2 * n], x[2 * n :]
+            h = in_base(attitude, h_world)
+            return ca.vertcat(
+                qd, accelerations(q, qd, u, h), attitude_rate(attitude, omega_with(q, qd, h))
+            )
+
+        return dynamics, omega_of
 
     def _attitude0(self) -> np.ndarray:
         if self.robot.planar:
@@ -679,15 +805,21 @@ class PointToPoint:
         return boundary, path
 
     def _position_residual(self, target: EndEffectorTarget, position: np.ndarray):
-        """``(t0, x0, tf, xf, p) -> frame position at tf - target`` (world frame, m)."""
+        """``(t0, x0, tf, xf, p) -> frame position at tf - target`` (world frame, m).
+
+        The system CoM is the origin at ``t0`` and moves at :attr:`com_velocity` (zero unless
+        the task has a linear momentum).
+        """
         robot, n = self.robot, self.n_joints
         base_position = robot.functions.base_position
         frame_position = robot.functions.frame_position(target.frame)
         com = np.zeros(robot.position_dim)
+        drift = self.com_velocity
 
         def end_position(t0, x0, tf, xf, p):
             q, att = xf[0:n], _unit_attitude(xf[2 * n :], robot.planar)
-            return frame_position(q, base_position(q, att, com), att) - position
+            com_tf = com + drift * (tf - t0) if np.any(drift) else com
+            return frame_position(q, base_position(q, att, com_tf), att) - position
 
         return end_position
 
@@ -766,7 +898,9 @@ class PointToPoint:
         """Rest to rest along a straight joint-space line, with 1.5 x the mean rate at mid-time.
 
         The base attitude stays at its initial value and the torques are left to the phase's
-        neutral default: cheap, but inconsistent with the dynamics.
+        neutral default: cheap, but inconsistent with the dynamics. Under a nonzero momentum,
+        which turns the base even with the joints at rest, the attitude is integrated along the
+        piecewise-linear joint guess instead (:func:`_attitude_along`).
         """
         rest = np.zeros(self.n_joints)
         mean_rate = (target - q0) / max(tf - self.t0, 1e-9)
@@ -778,7 +912,11 @@ class PointToPoint:
             np.concatenate([0.5 * (q0 + target), mid_rate]),
             np.concatenate([target, rest]),
         ]
-        if self.tracks_attitude:
+        if self.has_momentum:
+            path = _PiecewiseLinear(np.array(times), np.array(rows))
+            attitude = _attitude_along(self.robot, path, np.array(times), att0, self.world_momentum)
+            rows = [np.concatenate([r, a]) for r, a in zip(rows, attitude, strict=True)]
+        elif self.tracks_attitude:
             rows = [np.concatenate([r, att0]) for r in rows]
         return Guess(time=times, states=np.array(rows))
 
@@ -801,13 +939,21 @@ class PointToPoint:
         path = _Quintic(self.t0, tf - self.t0, np.stack([q0, target, qd0, qdf]))
         times = np.linspace(self.t0, tf, GUESS_SAMPLES)
         q, qd, qdd = path.evaluate(times)
-        tau = _inverse_dynamics(self.robot, q, qd, qdd)
+        momentum = self.world_momentum if self.has_momentum else None
+        attitude = None
+        if self.tracks_attitude:
+            attitude = _attitude_along(self.robot, path, times, att0, momentum)
+        if momentum is None:
+            tau = _inverse_dynamics(self.robot, q, qd, qdd)
+        else:  # the base-axes momentum along the path needs the attitude along it
+            assert attitude is not None
+            tau = _inverse_dynamics(self.robot, q, qd, qdd, momentum, attitude)
         columns = [
             np.clip(q, *self._bounds(self.joint_bounds, "joint_bounds")),
             np.clip(qd, *self._bounds(self.rate_bounds, "rate_bounds")),
         ]
-        if self.tracks_attitude:
-            columns.append(_attitude_along(self.robot, path, times, att0))
+        if attitude is not None:
+            columns.append(attitude)
         controls = np.clip(tau, *self._bounds(self.torque_bounds, "torque_bounds"))
         return Guess(time=times, states=np.hstack(columns), controls=controls)
 
@@ -828,7 +974,10 @@ class PointToPoint:
         ]
         base = robot.functions.base_position
         att = self._attitude0()
-        com = np.zeros(robot.position_dim)
+        # Where the CoM is at the guessed final time (it drifts under a linear momentum).
+        com = np.zeros(robot.position_dim) + self.com_velocity * (
+            self._guess_final_time() - self.t0
+        )
         lo, hi = self._bounds(self.joint_bounds, "joint_bounds")
 
         def residual(q: np.ndarray) -> np.ndarray:
@@ -850,14 +999,9 @@ class PointToPoint:
         """
         phase = solution.phase(0)
         disc = phase.discretisation
-        n = self.n_joints
         x = phase.states[disc.node_state_points]
         weights = np.asarray(disc.quadrature.sum(axis=0)).ravel() * (phase.tf - phase.t0)
-        omega = np.asarray(
-            self.robot.functions.base_angular_velocity.map(x.shape[0])(
-                x[:, :n].T, x[:, n : 2 * n].T
-            )
-        )
+        omega = base_angular_velocities(self, x)
         return CostTerms(
             J1=float(phase.tf - phase.t0),
             J2=float(weights @ np.sum(phase.controls**2, axis=1)),
@@ -915,41 +1059,108 @@ class _Quintic:
         return q, qd, qdd
 
 
+@dataclass(frozen=True)
+class _PiecewiseLinear:
+    """The ``"linear"`` guess as a joint path: ``q`` and ``qd`` interpolated linearly.
+
+    Attributes
+    ----------
+    times : ndarray (m,)
+    rows : ndarray (m, >= 2 n)
+        ``[q, qd]`` at ``times`` (more columns are ignored).
+    """
+
+    times: np.ndarray
+    rows: np.ndarray
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, None]:
+        """``q``, ``qd`` at one time (and no acceleration: the path is only piecewise smooth)."""
+        n = self.rows.shape[1] // 2
+        values = np.array([np.interp(t, self.times, column) for column in self.rows.T])
+        return values[:n], values[n : 2 * n], None
+
+
+def base_angular_velocities(task: PointToPoint, x: np.ndarray) -> np.ndarray:
+    """Base angular velocity (k_w, m) at ``m`` rows of states ``x`` of ``task``, base frame.
+
+    Under the task's momentum: zero, or its world momentum seen in base axes through the
+    attitude the states carry (columns ``2 n:``). Shared by :meth:`PointToPoint.cost_terms`
+    and :func:`freefloat.verify.base_motion`, so both see the base motion of the dynamics.
+    """
+    robot, n = task.robot, task.n_joints
+    functions = robot.functions
+    m = x.shape[0]
+    q, qd = x[:, :n].T, x[:, n : 2 * n].T
+    if not task.has_momentum:
+        return np.asarray(functions.base_angular_velocity.map(m)(q, qd))
+    attitude = x[:, 2 * n : 2 * n + robot.attitude_dim].T
+    h = functions.base_momentum.map(m)(attitude, np.tile(task.world_momentum[:, None], (1, m)))
+    return np.asarray(functions.base_angular_velocity_with_momentum.map(m)(q, qd, h))
+
+
 def _inverse_dynamics(
-    robot: FreeFloatingRobot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+    robot: FreeFloatingRobot,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    momentum: np.ndarray | None = None,
+    attitude: np.ndarray | None = None,
 ) -> np.ndarray:
     """``tau = H*(q) qdd + c*(q, qd)`` at each row of ``(m, n)`` samples.
 
     The torques that drive the joints along the samples under zero total momentum: the reduced
-    dynamics of ``robot.joint_accelerations``, inverted.
+    dynamics of ``robot.joint_accelerations``, inverted. With a world ``momentum`` (k,) and the
+    base ``attitude`` (m, attitude_dim) at the samples, the bias term is that of the momentum
+    in base axes: ``qdd`` is affine in ``tau`` with slope ``H*^-1`` whatever the momentum, so
+    ``tau = H* (qdd - qdd(q, qd, 0, h))``.
     """
     m, n = q.shape
     functions = robot.functions
     # map(m) puts the m matrices side by side: column k n + j is column j of sample k.
     inertia = functions.generalized_inertia.map(m)(q.T).full().reshape(n, m, n)
-    coriolis = functions.reduced_coriolis.map(m)(q.T, qd.T).full()
-    return np.einsum("ikj,kj->ki", inertia, qdd) + coriolis.T
+    if momentum is None:
+        coriolis = functions.reduced_coriolis.map(m)(q.T, qd.T).full()
+        return np.einsum("ikj,kj->ki", inertia, qdd) + coriolis.T
+    assert attitude is not None
+    h = functions.base_momentum.map(m)(attitude.T, np.tile(momentum[:, None], (1, m)))
+    drift = functions.joint_accelerations_with_momentum.map(m)(q.T, qd.T, np.zeros((n, m)), h)
+    return np.einsum("ikj,kj->ki", inertia, qdd - np.asarray(drift).T)
 
 
 def _attitude_along(
-    robot: FreeFloatingRobot, path: _Quintic, times: np.ndarray, att0: np.ndarray
+    robot: FreeFloatingRobot,
+    path: _Quintic | _PiecewiseLinear,
+    times: np.ndarray,
+    att0: np.ndarray,
+    momentum: np.ndarray | None = None,
 ) -> np.ndarray:
     """The base attitude at ``times`` ``(m, attitude_dim)`` while the joints follow ``path``.
 
     With zero total momentum the base angular velocity is a function of ``(q, qd)``, so the
     attitude is the integral of ``attitude_derivative(att, omega0(q, qd))`` from ``att0``
-    (scipy ``solve_ivp``, RK45, ``rtol = 1e-8``). Quaternions are renormalised (the integrator
-    keeps the unit norm only to its tolerance); the planar angle is kept unwrapped, as the state
-    is.
+    (scipy ``solve_ivp``, RK45, ``rtol = 1e-8``). With a world ``momentum`` (k,) it is
+    ``omega0(q, qd, h(att))``, ``h(att)`` that momentum in base axes, as in the task's dynamics.
+    Quaternions are renormalised (the integrator keeps the unit norm only to its tolerance);
+    the planar angle is kept unwrapped, as the state is.
     """
     from scipy.integrate import solve_ivp
 
-    omega_of = robot.functions.base_angular_velocity
     attitude_rate = robot.functions.attitude_derivative
+    if momentum is None:
+        zero_omega = robot.functions.base_angular_velocity
+
+        def omega_of(q: np.ndarray, qd: np.ndarray, attitude: np.ndarray):
+            return zero_omega(q, qd)
+    else:
+        omega_with = robot.functions.base_angular_velocity_with_momentum
+        in_base = robot.functions.base_momentum
+
+        def omega_of(q: np.ndarray, qd: np.ndarray, attitude: np.ndarray):
+            return omega_with(q, qd, in_base(attitude, momentum))
 
     def rate(t: float, attitude: np.ndarray) -> np.ndarray:
         q, qd, _ = path.evaluate(t)
-        return attitude_rate(attitude, omega_of(q, qd)).full().ravel()
+        return attitude_rate(attitude, omega_of(q, qd, attitude)).full().ravel()
 
     span = (float(times[0]), float(times[-1]))
     fit = solve_ivp(rate, span, att0, t_eval=times, rtol=1e-8, atol=1e-10)

@@ -1,4 +1,4 @@
-"""The base motion a planned joint trajectory causes: base angular velocity and attitude.
+"""The base motion a planned joint trajectory causes: base angular velocity, attitude, position.
 
 Shared by the results files (``trajectory.csv``), the figures and the animation, so that all of
 them show the same base attitude.
@@ -13,6 +13,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._solve import Result
+from freefloat.planning.point_to_point import base_angular_velocities
 from freefloat.solution import PhaseSolution, Solution
 from freefloat.verify.simulate import Simulation
 
@@ -58,12 +59,19 @@ class BaseMotion:
     q, qd : ndarray, shape (m, n)
         Joint positions and rates.
     omega : ndarray, shape (m, 1) planar, (m, 3) spatial
-        Base angular velocity under zero momentum, base frame, rad/s.
+        Base angular velocity under the task's total momentum (zero unless the task gives one),
+        base frame, rad/s.
     attitude : ndarray, shape (m, 1) planar, (m, 4) spatial
         Base angle about ``z`` (rad), or the unit quaternion ``[e_x, e_y, e_z, n]`` (base to world).
     source : str
         Where ``attitude`` comes from: ``"state"`` (the task carries it), or ``"quadrature"``
         (integrated from ``omega``).
+    com : ndarray, shape (m, 3) spatial, (m, 2) planar, optional
+        System centre of mass, world frame, m: the origin at ``t0``, moving at ``p / M`` under
+        a linear momentum (the task's ``com_velocity``).
+    base_position : ndarray, shape (m, 3) spatial, (m, 2) planar, optional
+        World position of the base origin that puts the system CoM at ``com`` for the joint
+        positions and attitude, m.
     """
 
     time: np.ndarray
@@ -72,6 +80,8 @@ class BaseMotion:
     omega: np.ndarray
     attitude: np.ndarray
     source: str
+    com: np.ndarray | None = None
+    base_position: np.ndarray | None = None
 
     @property
     def planar(self) -> bool:
@@ -183,14 +193,22 @@ def base_motion(
         x = phase.state(time)
     q, qd = x[:, :n], x[:, n : 2 * n]
     m = time.size
-    omega = np.asarray(robot.functions.base_angular_velocity.map(m)(q.T, qd.T)).T
-    if task.tracks_attitude and x.shape[1] >= 2 * n + robot.attitude_dim:
+    carried = task.tracks_attitude and x.shape[1] >= 2 * n + robot.attitude_dim
+    if getattr(task, "has_momentum", False) and carried:
+        # The momentum is given in world axes: the base sees it through the attitude state.
+        omega = base_angular_velocities(task, x).T
+    else:
+        omega = np.asarray(robot.functions.base_angular_velocity.map(m)(q.T, qd.T)).T
+    if carried:
         attitude = x[:, 2 * n : 2 * n + robot.attitude_dim]
         source = "state"
     else:
         attitude = integrate_attitude(time, omega, _initial_attitude(task))
         source = "quadrature"
-    return BaseMotion(time, q, qd, omega, attitude, source)
+    drift = np.asarray(getattr(task, "com_velocity", np.zeros(robot.position_dim)), dtype=float)
+    com = np.outer(time - time[0], drift)
+    base_position = np.asarray(robot.functions.base_position.map(m)(q.T, attitude.T, com.T)).T
+    return BaseMotion(time, q, qd, omega, attitude, source, com, base_position)
 
 
 def _initial_attitude(task: Any) -> np.ndarray:
