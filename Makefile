@@ -39,6 +39,8 @@ bench: install
 	@date -u +"bench started %H:%M:%S"
 	$(BIN)/python benchmarks/fixed_mesh.py
 	$(BIN)/python benchmarks/refinement.py
+	$(BIN)/python benchmarks/between_nodes.py
+	$(BIN)/python benchmarks/gpm.py
 	$(BIN)/python benchmarks/seed_reproduction.py
 	$(BIN)/python benchmarks/dynamics.py
 	$(BIN)/python benchmarks/derivatives.py

@@ -1,4 +1,4 @@
-"""How the NLP's derivatives are computed, before and after, in the same run (issue 6, 2c and 3).
+"""How the NLP's derivatives are computed, before and after, in the same run.
 
 Three ways to evaluate the exact Jacobian, objective gradient and Hessian of the Lagrangian:
 

@@ -296,7 +296,7 @@ def markdown(report: dict[str, Any]) -> str:
         lines += [
             "## Every library problem",
             "",
-            "ratio = total time / IPOPT time on the final mesh (the issue's loop-overhead "
+            "ratio = total time / IPOPT time on the final mesh (the loop-overhead "
             "target is <= 2). Shares: transcription / IPOPT solver creation / IPOPT / "
             "estimation, in % of the total.",
             "",
@@ -317,7 +317,7 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{r['rel_error']:.1e}{ok} | {total:.3f} | {r['final_ipopt_time']:.4f} | "
                 f"{r['overhead_ratio']:.1f} | {r['ipopt_iterations']} | {shares} |"
             )
-        lines += ["", "(!) marks an objective error above the issue's bound for its kind.", ""]
+        lines += ["", "(!) marks an objective error above the bound for its kind.", ""]
     if report.get("targets"):
         t = report["targets"]
         hs, ffr = t["hyper_sensitive_10000"], t["free_flying_robot"]

@@ -1,4 +1,4 @@
-"""Sweep throughput: 2 Dask workers against 1 on 20 seed-like cases (issue 7: >= 1.7x).
+"""Sweep throughput: 2 Dask workers against 1 on 20 seed-like cases (target: >= 1.7x).
 
 Run with ``.venv/bin/python benchmarks/sweep.py`` (about a minute and a half on two cores).
 Not part of the test suite.

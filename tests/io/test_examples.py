@@ -74,3 +74,18 @@ def test_the_vendor_arm_example_keeps_its_urdf_limits():
         assert np.all(np.abs(states[:, n : 2 * n]) <= limits.velocity + slack)
     assert np.max(phase.states[:, n - 1]) > hi[n - 1] - 1e-3  # the limit is reached
     assert np.all(np.abs(phase.controls) <= limits.effort + 1e-6)
+    # Between the nodes (20 samples per interval), every bound within the mesh tolerance.
+    between = run.result.between_nodes
+    assert between is not None and between.samples >= 20
+    assert between.max_violation <= config.method.tolerance
+
+
+def test_the_seed_example_holds_its_bounds_between_the_nodes():
+    from freefloat.io.run import run_config
+
+    config = load_config(Path(__file__).parents[2] / "examples" / "seed_two_link.toml")
+    run = run_config(config)
+    assert run.result.status is ff.Status.SOLVED
+    between = run.result.between_nodes
+    assert between is not None and between.samples >= 20
+    assert between.max_violation <= config.method.tolerance

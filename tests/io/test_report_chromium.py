@@ -1,4 +1,4 @@
-"""report.html opens in headless Chromium without console errors (issue 5's acceptance).
+"""report.html opens in headless Chromium without console errors.
 
 Chromium (Debian packages ``chromium`` and ``chromium-driver``) is driven through its DevTools
 protocol over a WebSocket, with a minimal client written on the standard library (no Selenium,

@@ -1,4 +1,4 @@
-"""Issue 5 acceptance on the paper's experiment (examples/seed_two_link.toml) at tolerance 1e-6.
+"""Acceptance on the paper's experiment (examples/seed_two_link.toml) at tolerance 1e-6.
 
 hp-RPM (Radau, the paper's hp rule), GPM (Gauss, p-only) and the ph refiner must converge to the
 same optimum (relative difference in J <= 1e-6), and the re-simulated state error must be

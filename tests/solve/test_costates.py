@@ -3,7 +3,7 @@
 LQR: min 1/2 int (x^2 + u^2), x' = u, x(0) = x0, free end: lambda(t) = x0 sinh(T - t) / cosh T.
 Garg: lambda(t) = -(1 + 3 e^{5t/2})^2 e^{-5t/2} / (e^{-5} + 6 + 9 e^5), lambda(2) = -1
 (derivation in tests/conftest.py). Both are smooth, so every scheme and mesh below should
-reproduce them to far better than the 1e-6 asked for; the tolerance is the issue's.
+reproduce them to far better than the 1e-6 asked for; the tolerance is the one asked for.
 """
 
 from __future__ import annotations

@@ -2,7 +2,9 @@
 
 The integrator is scipy's ``solve_ivp`` (DOP853, tight tolerances), independent of the
 collocation: it only sees the dynamics ``f(t, x, u, p)`` and the control interpolant. It restarts
-at every mesh breakpoint, where the control polynomial may jump.
+at every mesh breakpoint, where the control polynomial may jump. Being the phase's own dynamics,
+they carry whatever the task put in them: a ``PointToPoint`` with a nonzero total momentum is
+simulated under that same (world-axes) momentum, rotated by the simulated base attitude.
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ def simulate(
     atol: float = 1e-12,
     points: int = 401,
     method: str = "DOP853",
+    admissible: bool = True,
 ) -> Simulation:
     """Integrate a phase's dynamics under its interpolated control, from its initial state.
 
@@ -82,6 +85,10 @@ def simulate(
         Size of the uniform comparison grid.
     method : str
         Any ``solve_ivp`` method; DOP853 (8th order) by default.
+    admissible : bool
+        Apply the control polynomial projected onto the control bounds (default): the control
+        a solution delivers between its nodes (``PhaseSolution.control``). ``False`` applies
+        the raw polynomial, which overshoots the bounds next to a bang-bang switch.
     """
     if isinstance(solution, Solution):
         problem = solution.transcription.problem if problem is None else problem
@@ -102,7 +109,7 @@ def simulate(
     xdot = ca.Function("xdot", symbols, [continuous.call(symbols)[0]])
 
     def rhs_for(k: int):
-        control = _ControlPolynomial(sol, k)
+        control = _ControlPolynomial(sol, k, admissible)
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             return np.asarray(xdot(t, x, control((t - sol.t0) / duration), p)).ravel()
@@ -152,8 +159,10 @@ class _ControlPolynomial:
     interval are clamped to it: the control of interval ``k`` holds up to its right end.
     """
 
-    def __init__(self, sol: PhaseSolution, k: int) -> None:
+    def __init__(self, sol: PhaseSolution, k: int, admissible: bool = True) -> None:
         ps = sol.scheme.points(sol.mesh.degrees[k])  # type: ignore[attr-defined]
+        bounds = sol.control_bounds if admissible else None
+        self.low, self.high = (None, None) if bounds is None else bounds
         self.mesh, self.k = sol.mesh, k
         self.nodes = np.asarray(ps.nodes, dtype=float)
         self.weights = barycentric_weights(self.nodes)
@@ -165,6 +174,9 @@ class _ControlPolynomial:
         difference = tau - self.nodes
         exact = np.flatnonzero(np.abs(difference) < 1e-14)
         if exact.size:
-            return self.values[exact[0]]
+            return self._admissible(self.values[exact[0]])
         terms = self.weights / difference
-        return (terms @ self.values) / terms.sum()
+        return self._admissible((terms @ self.values) / terms.sum())
+
+    def _admissible(self, u: np.ndarray) -> np.ndarray:
+        return u if self.low is None else np.clip(u, self.low, self.high)
