@@ -58,7 +58,7 @@ MISTAKES = [
     (lambda: robots.Arm(SEED, position=(0, 0)), r"Arm position"),
     (lambda: robots.Arm(SEED, rpy="up"), r"Arm rpy"),
     (lambda: robots.Arm(SEED, prefix=1), r"Arm prefix: expected a string"),
-    (lambda: robots.Arm(SEED, mimic="couple"), r"Arm mimic: expected one of"),
+    (lambda: robots.Arm(SEED, mimic="yes"), r"Arm mimic: expected one of"),
     (lambda: robots.mount("bus", robots.Arm(SEED)), r"bus: expected a freefloat.robots.Bus"),
     (lambda: robots.mount(robots.Bus(1.0, (1, 1, 1)), []), r"arms: expected an Arm or a non-empty"),
     (

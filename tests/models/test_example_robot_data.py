@@ -5,8 +5,13 @@ The corpus is the ``example-robot-data`` package (pinned in ``constraints.txt``,
 parser (``buildModelFromUrdf``), so the parsing, the merging of fixed links and the dynamics are
 all checked. The two files of the corpus that are refused are refused for a physical reason that
 Pinocchio's own model confirms (a merged inertia that is not positive semi-definite, a massless
-leaf that makes its ABA return NaN). The dynamics of every file are in the slow tier; a few arms
-on a satellite bus, against Pinocchio's ``appendModel``, are in the fast one.
+leaf that makes its ABA return NaN). Files with mimic joints load coupled by default (their
+physics against Pinocchio: ``test_mimic.py``), but one whose mimics name joints it lacks, refused
+as Pinocchio's ``mimic=True`` refuses it; with ``mimic="independent"`` every mimic joint is a
+joint of its own, as in Pinocchio's default model, which the dynamics here are compared with. Of
+the 68 files Pinocchio loads, 65 load by default (58 before mimic joints were coupled: the nine
+with mimic joints were refused). The dynamics of every file are in the slow tier; a few arms on
+a satellite bus, against Pinocchio's ``appendModel``, are in the fast one.
 """
 
 from __future__ import annotations
@@ -46,6 +51,13 @@ REFUSED = {
     "romeo_description/urdf/romeo.urdf": "moves some mass",  # massless finger links at leaves
     "romeo_description/urdf/romeo_laas_small.urdf": "positive semi-definite",
 }
+# Refused only when its mimic joints are coupled (the default): they follow joints the file does
+# not have ('index_q1' for 'Left_index_q1'); Pinocchio's mimic=True refuses it too.
+REFUSED_COUPLED = {
+    "alex_description/urdf/alex_psyonic_hands.urdf": "which is no joint of the tree",
+}
+LOADED_BY_DEFAULT = 65
+"""Files that load with the default ``mimic="couple"`` (58 when mimic joints were refused)."""
 
 
 def _params(files: list[Path]) -> list:
@@ -82,9 +94,11 @@ def test_what_pinocchio_loads_loads_here(path):
             robots.from_urdf(path)
         return
     mimic = _mimic_joints(path)
-    if mimic:  # never silently independent: refused unless asked for
-        with pytest.raises(ModelError, match=rf"joint '{mimic[0]}' <mimic joint=.*independent"):
-            robots.from_urdf(path)
+    if mimic:  # never silently independent: coupled, independent when asked, refused when asked
+        with pytest.raises(ModelError, match=rf"joint '{mimic[0]}' <mimic joint=.*refuse"):
+            robots.from_urdf(path, mimic="refuse")
+        if name not in REFUSED:
+            _check_coupled(path, name, model, mimic)
     try:
         robot = robots.from_urdf(path, mimic="independent")
     except ModelError as error:
@@ -96,6 +110,34 @@ def test_what_pinocchio_loads_loads_here(path):
     assert robot.n_joints == model.nv - 6
     assert set(robot.joint_names) == set(model.names[2:])
     assert robot.total_mass == pytest.approx(sum(i.mass for i in model.inertias), rel=1e-12)
+
+
+def _check_coupled(path: Path, name: str, model: pin.Model, mimic: list[str]) -> None:
+    """The default: the mimic joints follow their masters and are no coordinates."""
+    try:
+        robot = robots.from_urdf(path)
+    except ModelError as error:
+        assert name in REFUSED_COUPLED, f"refused a file with mimic joints: {error}"
+        assert REFUSED_COUPLED[name] in str(error)
+        with pytest.raises((RuntimeError, ValueError)):
+            pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer(), mimic=True)
+        return
+    assert name not in REFUSED_COUPLED
+    assert robot.n_joints == model.nv - 6 - len(mimic)
+    assert set(robot.mimic_names) == set(mimic)
+    assert set(robot.joint_names) == set(model.names[2:]) - set(mimic)
+
+
+@pytest.mark.skipif(CORPUS is None, reason=INSTALL)
+def test_how_many_files_load_by_default():
+    loaded = 0
+    for path in FILES:
+        try:
+            robots.from_urdf(path)
+        except ModelError:
+            continue
+        loaded += 1
+    assert loaded == LOADED_BY_DEFAULT
 
 
 def _confirm_with_pinocchio(model: pin.Model, reason: str) -> None:

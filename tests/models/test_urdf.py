@@ -184,10 +184,10 @@ BAD = {
             link("b"),
             joint("j1", "base", "a"),
             joint("j2", "base", "b").replace(
-                "</joint>", '<mimic joint="j1" multiplier="-1"/></joint>'
+                "</joint>", '<mimic joint="j9" multiplier="-1"/></joint>'
             ),
         ),
-        r"joint 'j2' <mimic joint='j1'>: expected joints that move independently.*"
+        r"joint 'j2' mimic: expected the name of another moving joint.*got joint 'j9'.*"
         r'mimic="independent"',
     ),
     "xacro_tag": (
@@ -404,15 +404,16 @@ def test_mimic_joints_load_as_independent_joints_when_asked(tmp_path):
     path = tmp_path / "gripper.urdf"
     path.write_text(text)
     with pytest.raises(ModelError, match=r"joint 'right_finger' <mimic joint='left_finger'>"):
-        from_urdf(path)
+        from_urdf(path, mimic="refuse")
+    assert from_urdf(path).joint_names == ("left_finger",)  # coupled by default (test_mimic.py)
     robot = from_urdf(path, mimic="independent")
     assert robot.joint_names == ("left_finger", "right_finger")
     q = np.array([0.01, -0.02])
     np.testing.assert_allclose(
         robot.mass_matrix(q), pinocchio_mass_matrix(path, robot, q, mimic=False), rtol=1e-12
     )
-    with pytest.raises(ModelError, match=r"mimic: expected one of \['refuse', 'independent'\]"):
-        from_urdf(path, mimic="couple")
+    with pytest.raises(ModelError, match=r"mimic: expected one of \['couple', 'independent', 'r"):
+        from_urdf(path, mimic="yes")
 
 
 def test_xacro_namespace_alone_and_xacro_in_comments_are_plain_urdf(tmp_path):

@@ -16,14 +16,21 @@ bases see ``[v_x, v_y, w_z]`` only, and base poses map base-frame results into t
 
 Parameter names are the argument names of the numeric API (``q``, ``qd``, ``tau``, ``momentum``,
 ``base_twist``, ``base_position``, ``base_attitude``, ``com``, ``omega0``, ``quat``; ``frame`` for
-per-frame quantities, right after ``q``). Dimensions (``n`` joints; ``k`` = 6 for a spatial base,
-3 for a planar one):
+per-frame quantities, right after ``q``). Dimensions (``n`` coordinates: the independent joints;
+``k`` = 6 for a spatial base, 3 for a planar one):
 
 * twists ``[v; w]`` of the base: ``k`` (planar ``[v_x, v_y, w_z]``), base frame, base origin;
 * momenta ``[p; L_com]``: ``k`` (planar ``[p_x, p_y, L_z]``), base axes, angular part about the
   system centre of mass;
 * base position: 3 (planar 2), world frame, m; base attitude: quaternion ``[e; n]`` scalar last
   (planar: the angle about ``z``, rad).
+
+Coupled (mimic) joints are applied here, once, for every quantity: ``q`` is expanded to the
+whole tree (``q_full = G q + b``, ``qd_full = G qd``, ``qdd_full = G qdd``) where it enters, and
+forces, inertias and Jacobians are projected by ``G`` where they leave (``G^T tau_full``,
+``G^T M G``, ``J G``; base rows and columns unchanged), see
+:class:`~freefloat.models.tree.JointCoupling`. A robot without mimic joints skips both steps, so
+its expressions are unchanged.
 """
 
 from __future__ import annotations
@@ -36,7 +43,8 @@ from freefloat._core.errors import ModelError, describe
 from freefloat.models import crba, dynamics, kinematics, quaternion
 from freefloat.models import momentum as rigid_momentum
 from freefloat.models.momentum import PLANAR_ROWS
-from freefloat.models.spatial import AnyExpr
+from freefloat.models.spatial import AnyExpr, ldl_solve
+from freefloat.models.tree import JointCoupling
 
 if TYPE_CHECKING:
     from freefloat.models.robot import FreeFloatingRobot
@@ -69,9 +77,85 @@ __all__ = [
 ]
 
 
+# -- coupled (mimic) joints: expand at the entry, project at the exit ---------------------------
+def _coupling(robot: FreeFloatingRobot) -> JointCoupling | None:
+    """The robot's joint coupling, or ``None`` when it is the identity (no mimic joints)."""
+    coupling = robot.tree.coupling
+    return None if coupling.is_identity else coupling
+
+
+def _selection(coupling: JointCoupling, k: int = 0) -> ca.DM:
+    """``blockdiag(I_k, G)`` as a sparse ``DM`` (k + n_full, k + n): ``k`` base rows pass."""
+    rows = list(range(k)) + [k + j for j in range(coupling.n_full)]
+    cols = list(range(k)) + [k + m for m in coupling.master]
+    values = [1.0] * k + list(coupling.multiplier)
+    shape = (k + coupling.n_full, k + coupling.n_independent)
+    return ca.DM(ca.Sparsity.triplet(*shape, rows, cols), values)
+
+
+def _full_q(robot: FreeFloatingRobot, q: AnyExpr) -> AnyExpr:
+    """``q_full = G q + b``: the positions of every joint of the tree."""
+    q = kinematics.column(q)
+    coupling = _coupling(robot)
+    if coupling is None:
+        return q
+    return ca.mtimes(_selection(coupling), q) + ca.DM(coupling.offsets)
+
+
+def _rate(robot: FreeFloatingRobot, qd: AnyExpr) -> AnyExpr:
+    """``G qd``: rates (or accelerations) of every joint of the tree."""
+    qd = kinematics.column(qd)
+    coupling = _coupling(robot)
+    return qd if coupling is None else ca.mtimes(_selection(coupling), qd)
+
+
+def _project(robot: FreeFloatingRobot, value: AnyExpr, k: int = 0) -> AnyExpr:
+    """``blockdiag(I_k, G)^T value``: forces (or Jacobian rows' transpose) on the coordinates."""
+    coupling = _coupling(robot)
+    return value if coupling is None else ca.mtimes(_selection(coupling, k).T, value)
+
+
+def _project_columns(robot: FreeFloatingRobot, value: AnyExpr, k: int = 0) -> AnyExpr:
+    """``value blockdiag(I_k, G)``: a Jacobian's columns for the coordinates' rates."""
+    coupling = _coupling(robot)
+    return value if coupling is None else ca.mtimes(value, _selection(coupling, k))
+
+
+def _project_inertia(robot: FreeFloatingRobot, matrix: AnyExpr, k: int = 0) -> AnyExpr:
+    """``S^T matrix S`` with ``S = blockdiag(I_k, G)``, made exactly symmetric."""
+    coupling = _coupling(robot)
+    if coupling is None:
+        return matrix
+    selection = _selection(coupling, k)
+    reduced = ca.mtimes(selection.T, ca.mtimes(matrix, selection))
+    return ca.triu(reduced) + ca.triu(reduced, False).T
+
+
+def _coupled_accelerations(
+    robot: FreeFloatingRobot,
+    kin: kinematics.TreeKinematics,
+    qd: AnyExpr,
+    tau: AnyExpr,
+    momentum: AnyExpr | None,
+) -> AnyExpr:
+    """``qdd`` of a coupled robot: ``(G^T H* G) qdd = tau - G^T c*`` (O(n^3)).
+
+    The base row of the floating-base equations (no external wrench) eliminates the base
+    acceleration for any momentum: ``H* = H_m + H_bm^T B`` and ``c* = c_m + B^T c_b`` with the
+    bias forces at the actual base twist (from the momentum) and the tree's rates ``G qd``.
+    """
+    tree, planar = robot.tree, robot.planar
+    qd_full = _rate(robot, qd)
+    terms = crba.composite_terms(tree, kin, planar)
+    twist = rigid_momentum.base_twist(tree, kin, qd_full, planar, momentum)
+    bias = dynamics.reduced_bias(tree, kin, qd_full, twist, planar, terms)
+    inertia = _project_inertia(robot, crba.generalized_inertia(terms))
+    return ldl_solve(inertia, kinematics.column(tau) - _project(robot, bias))
+
+
 # -- the robot's view of six-component twists ---------------------------------------------------
 def _kin(robot: FreeFloatingRobot, q: AnyExpr) -> kinematics.TreeKinematics:
-    return kinematics.forward_kinematics(robot.tree, kinematics.column(q))
+    return kinematics.forward_kinematics(robot.tree, _full_q(robot, q))
 
 
 def _reduce(robot: FreeFloatingRobot, six: AnyExpr) -> AnyExpr:
@@ -119,6 +203,8 @@ def joint_accelerations(
 ) -> AnyExpr:
     """``qdd`` (n, 1) of the free-floating robot; zero momentum unless ``momentum`` (k, 1)."""
     col = kinematics.column
+    if _coupling(robot) is not None:
+        return _coupled_accelerations(robot, _kin(robot, q), qd, tau, _momentum6(robot, momentum))
     return dynamics.joint_accelerations(
         robot.tree, _kin(robot, q), col(qd), col(tau), robot.planar, _momentum6(robot, momentum)
     )
@@ -129,6 +215,8 @@ def joint_accelerations_schur(
 ) -> AnyExpr:
     """Zero-momentum ``qdd`` from ``H* qdd = tau - c*`` (cross-check of the ABA route)."""
     col = kinematics.column
+    if _coupling(robot) is not None:
+        return _coupled_accelerations(robot, _kin(robot, q), qd, tau, None)
     return dynamics.joint_accelerations_schur(
         robot.tree, _kin(robot, q), col(qd), col(tau), robot.planar
     )
@@ -137,28 +225,26 @@ def joint_accelerations_schur(
 def generalized_inertia(robot: FreeFloatingRobot, q: AnyExpr) -> AnyExpr:
     """``H*(q)`` (n, n)."""
     terms = crba.composite_terms(robot.tree, _kin(robot, q), robot.planar)
-    return crba.generalized_inertia(terms)
+    return _project_inertia(robot, crba.generalized_inertia(terms))
 
 
 def reduced_coriolis(robot: FreeFloatingRobot, q: AnyExpr, qd: AnyExpr) -> AnyExpr:
     """``c*(q, qd)`` (n, 1)."""
-    return dynamics.reduced_coriolis(
-        robot.tree, _kin(robot, q), kinematics.column(qd), robot.planar
-    )
+    coriolis = dynamics.reduced_coriolis(robot.tree, _kin(robot, q), _rate(robot, qd), robot.planar)
+    return _project(robot, coriolis)
 
 
 def mass_matrix(robot: FreeFloatingRobot, q: AnyExpr) -> AnyExpr:
     """Floating-base mass matrix (k + n, k + n) for ``[base twist; qd]``."""
     terms = crba.composite_terms(robot.tree, _kin(robot, q), robot.planar)
-    return crba.mass_matrix(terms, robot.planar)
+    return _project_inertia(robot, crba.mass_matrix(terms, robot.planar), robot.twist_dim)
 
 
 def bias_forces(robot: FreeFloatingRobot, q: AnyExpr, qd: AnyExpr, base_twist: AnyExpr) -> AnyExpr:
     """Floating-base bias forces (k + n, 1) at a base twist (k, 1), no gravity."""
     twist = _expand(robot, base_twist)
-    return dynamics.bias_forces(
-        robot.tree, _kin(robot, q), kinematics.column(qd), twist, robot.planar
-    )
+    bias = dynamics.bias_forces(robot.tree, _kin(robot, q), _rate(robot, qd), twist, robot.planar)
+    return _project(robot, bias, robot.twist_dim)
 
 
 def inverse_dynamics(
@@ -175,16 +261,16 @@ def inverse_dynamics(
     frame (:func:`freefloat.models.dynamics.inverse_dynamics`); a free-floating motion has a zero
     base wrench.
     """
-    col = kinematics.column
-    return dynamics.inverse_dynamics(
+    forces = dynamics.inverse_dynamics(
         robot.tree,
         _kin(robot, q),
-        col(qd),
-        col(qdd),
+        _rate(robot, qd),
+        _rate(robot, qdd),
         _expand(robot, base_twist),
         _expand(robot, base_acceleration),
         robot.planar,
     )
+    return _project(robot, forces, robot.twist_dim)
 
 
 # -- momentum and base motion -------------------------------------------------------------------
@@ -193,7 +279,7 @@ def base_twist(
 ) -> AnyExpr:
     """Base twist (k, 1), base frame, at the base origin; zero momentum unless ``momentum``."""
     twist = rigid_momentum.base_twist(
-        robot.tree, _kin(robot, q), kinematics.column(qd), robot.planar, _momentum6(robot, momentum)
+        robot.tree, _kin(robot, q), _rate(robot, qd), robot.planar, _momentum6(robot, momentum)
     )
     return _reduce(robot, twist)
 
@@ -217,13 +303,13 @@ def base_linear_velocity(
 def base_twist_matrix(robot: FreeFloatingRobot, q: AnyExpr) -> AnyExpr:
     """``B(q)`` (k, n): zero-momentum base twist per unit joint rate."""
     terms = crba.composite_terms(robot.tree, _kin(robot, q), robot.planar, joint_block=False)
-    return _reduce(robot, terms.base_map)
+    return _project_columns(robot, _reduce(robot, terms.base_map))
 
 
 def momentum(robot: FreeFloatingRobot, q: AnyExpr, qd: AnyExpr, base_twist: AnyExpr) -> AnyExpr:
     """Total momentum ``[p; L_com]`` (k, 1), base axes, of a motion with a base twist (k, 1)."""
     h = rigid_momentum.total_momentum(
-        robot.tree, _kin(robot, q), kinematics.column(qd), _expand(robot, base_twist)
+        robot.tree, _kin(robot, q), _rate(robot, qd), _expand(robot, base_twist)
     )
     return _reduce(robot, h)
 
@@ -242,7 +328,7 @@ def momentum_world(
     system CoM, which moves at ``p / M``).
     """
     h = rigid_momentum.total_momentum(
-        robot.tree, _kin(robot, q), kinematics.column(qd), _expand(robot, base_twist)
+        robot.tree, _kin(robot, q), _rate(robot, qd), _expand(robot, base_twist)
     )
     rotation = _attitude_matrix(robot, base_attitude)
     return _reduce(robot, ca.vertcat(ca.mtimes(rotation, h[0:3]), ca.mtimes(rotation, h[3:6])))
@@ -352,12 +438,13 @@ def frame_jacobian(robot: FreeFloatingRobot, q: AnyExpr, frame: str) -> AnyExpr:
     if robot.planar:
         rows = list(PLANAR_ROWS)
         cols = rows + list(range(6, 6 + robot.tree.n_joints))
-        return jac[rows, cols]
-    return jac
+        jac = jac[rows, cols]
+    return _project_columns(robot, jac, robot.twist_dim)
 
 
 def generalized_jacobian(robot: FreeFloatingRobot, q: AnyExpr, frame: str) -> AnyExpr:
     """``J*(q)`` (k, n), base axes, zero momentum."""
     kin = _kin(robot, q)
     terms = crba.composite_terms(robot.tree, kin, robot.planar, joint_block=False)
-    return crba.generalized_jacobian(robot.tree, kin, terms, frame, robot.planar)
+    jac = crba.generalized_jacobian(robot.tree, kin, terms, frame, robot.planar)
+    return _project_columns(robot, jac)

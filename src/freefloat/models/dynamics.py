@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from freefloat.models.crba import composite_terms, generalized_inertia
+from freefloat.models.crba import CompositeTerms, composite_terms, generalized_inertia
 from freefloat.models.kinematics import TreeKinematics
 from freefloat.models.momentum import (
     PLANAR_ROWS,
@@ -126,6 +126,31 @@ def reduced_coriolis(
     """
     terms = composite_terms(tree, kin, planar, joint_block=False)
     twist = ca.mtimes(terms.base_map, qd)
+    return reduced_bias(tree, kin, qd, twist, planar, terms)
+
+
+def reduced_bias(
+    tree: KinematicTree,
+    kin: TreeKinematics,
+    qd: AnyExpr,
+    twist: AnyExpr,
+    planar: bool,
+    terms: CompositeTerms,
+) -> AnyExpr:
+    """``c_m + B^T c_b``: the bias forces at a base twist with the base acceleration eliminated.
+
+    The base row of the floating-base equations with no external wrench, ``H_b A_0 + H_bm qdd +
+    c_b = 0``, holds at any momentum; substituted into the joint rows it leaves
+    ``H* qdd + c_m + B^T c_b = tau``. At the zero-momentum twist ``B qd`` this is
+    :func:`reduced_coriolis`.
+
+    Parameters
+    ----------
+    twist : (6, 1)
+        The base twist the motion has (base frame).
+    terms : CompositeTerms
+        CRBA at the same configuration (only ``base_map`` is read).
+    """
     bias = bias_forces(tree, kin, qd, twist, planar)
     nb = len(PLANAR_ROWS) if planar else 6
     base_map = terms.base_map[list(PLANAR_ROWS), :] if planar else terms.base_map

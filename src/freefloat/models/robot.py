@@ -10,6 +10,8 @@ robot for ``DM``/``SX``/``MX`` arguments. Every numeric method here is one call 
 Frames and units, the same on every method:
 
 * ``q`` (n,): joint positions, rad (m for prismatic joints); ``qd`` rad/s, ``tau`` N m (N).
+  ``n`` counts the independent joints: a mimic joint follows its master (``robot.coupling``),
+  and ``tau`` is then the generalized force of the master's coordinate, ``G^T tau_full``.
 * Base twist ``[v0; w0]`` (6,), planar ``[v_x, v_y, w_z]`` (3,): ``v0`` the velocity of the base
   frame origin and ``w0`` the base angular velocity, both expressed in the base frame (the
   convention of Pinocchio's free-flyer joint). Rotate by the base attitude for world axes.
@@ -21,6 +23,7 @@ Frames and units, the same on every method:
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -35,6 +38,7 @@ from freefloat.models.tree import (
     Body,
     Frame,
     Joint,
+    JointCoupling,
     JointLimitArrays,
     KinematicTree,
     Placement,
@@ -124,23 +128,59 @@ class FreeFloatingRobot:
 
     # -- sizes and names -----------------------------------------------------------------------
     @property
+    def coupling(self) -> JointCoupling:
+        """How the tree's joints follow ``q``: ``q_full = G q + b`` (mimic joints).
+
+        The identity for a robot without :class:`~freefloat.models.tree.Mimic` joints. Every
+        quantity of the robot takes and returns the coordinates ``q`` of the independent joints;
+        the algorithms expand them to the whole tree at their entry and project by ``G`` at their
+        exit (:class:`~freefloat.models.tree.JointCoupling`).
+        """
+        return self.tree.coupling
+
+    @property
     def n_joints(self) -> int:
-        """Number of joints ``n`` (length of ``q``)."""
-        return self.tree.n_joints
+        """Number of coordinates ``n`` (length of ``q``): the independent joints.
+
+        A mimic joint is no coordinate; ``tree.n_joints`` counts every joint of the tree.
+        """
+        return self.tree.coupling.n_independent
+
+    @property
+    def joints(self) -> tuple[Joint, ...]:
+        """The independent joints, in the order of ``q`` (their own, unintersected limits)."""
+        return tuple(self.tree.joints[j] for j in self.tree.coupling.independent)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """Joint names in the order of ``q``."""
-        return tuple(j.name for j in self.tree.joints)
+        """Joint names in the order of ``q`` (the independent joints)."""
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def mimic_names(self) -> tuple[str, ...]:
+        """The joints of the tree that follow another joint (not in ``q``); empty if none."""
+        coupling = self.tree.coupling
+        chosen = set(coupling.independent)
+        return tuple(j.name for k, j in enumerate(self.tree.joints) if k not in chosen)
 
     @property
     def joint_limits(self) -> JointLimitArrays:
-        """Position, velocity and effort limits per joint, in the order of ``q``.
+        """Position, velocity and effort limits per coordinate, in the order of ``q``.
 
         From the URDF ``<limit>`` elements of an imported robot; ``inf`` where a joint has none
-        (every joint of a robot built in code). ``position`` is ``(lower, upper)``.
+        (every joint of a robot built in code). ``position`` is ``(lower, upper)``. A mimic
+        joint's position and velocity limits bound its master's coordinate through the
+        multiplier and offset (``q_m = a q + b`` in ``[lo, up]``) and are intersected with the
+        master's own limits; its effort limit is not carried over
+        (:meth:`~freefloat.models.tree.JointCoupling.limits`).
         """
-        return JointLimitArrays.of(self.tree.joints)
+        if self.tree.coupling.is_identity:
+            return JointLimitArrays.of(self.tree.joints)
+        joints = self.joints
+        limits = self.tree.coupling.limits(self.tree.joints)
+        return JointLimitArrays.of(
+            tuple(dataclasses.replace(j, limits=x) for j, x in zip(joints, limits, strict=True))
+        )
 
     @property
     def body_names(self) -> tuple[str, ...]:

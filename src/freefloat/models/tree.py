@@ -244,6 +244,51 @@ class JointLimits:
             )
 
 
+@dataclass(frozen=True)
+class Mimic:
+    """A joint that follows another one: ``q_joint = multiplier * q_master + offset``.
+
+    The URDF ``<mimic joint=... multiplier=... offset=...>`` element, honoured as an ideal,
+    lossless holonomic constraint (a gripper's second finger, a linkage): the mimic joint is no
+    coordinate of the robot, its rate is ``multiplier * qd_master`` and its acceleration
+    ``multiplier * qdd_master``. See :class:`JointCoupling`.
+
+    Parameters
+    ----------
+    joint : str
+        Name of the master joint (a joint of the same tree; it may itself be a mimic joint: a
+        chain is resolved to the independent joint at its end).
+    multiplier : float, optional
+        Default 1 (the URDF default).
+    offset : float, optional
+        rad (m for a prismatic joint); default 0 (the URDF default).
+    """
+
+    joint: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.joint, str) or not self.joint:
+            raise ModelError(
+                describe(
+                    "mimic joint",
+                    "the name of the master joint (a non-empty string)",
+                    self.joint,
+                    'e.g. Mimic("finger_joint1", multiplier=-1.0).',
+                )
+            )
+        for key in ("multiplier", "offset"):
+            value = getattr(self, key)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                number = math.nan
+            if not math.isfinite(number) or isinstance(value, bool):
+                raise ModelError(describe(f"mimic {key}", "a finite number", value))
+            object.__setattr__(self, key, number)
+
+
 @dataclass(frozen=True, eq=False)
 class Joint:
     """A one-degree-of-freedom joint between two bodies.
@@ -265,6 +310,9 @@ class Joint:
     limits : JointLimits, optional
         Position, velocity and effort limits (a URDF ``<limit>``); default ``None``: none
         (the joint is unbounded, and a planning task uses its own defaults).
+    mimic : Mimic, optional
+        Make this joint follow another joint of the tree (a URDF ``<mimic>``): it is then no
+        coordinate of the robot (see :class:`JointCoupling`). Default ``None``: independent.
     """
 
     name: str
@@ -274,6 +322,7 @@ class Joint:
     placement: Placement = field(default_factory=Placement)
     axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     limits: JointLimits | None = None
+    mimic: Mimic | None = None
 
     def __post_init__(self) -> None:
         where = f"joint '{self.name}'"
@@ -306,6 +355,15 @@ class Joint:
                     "a JointLimits or None",
                     type(self.limits).__name__,
                     "e.g. limits=JointLimits(lower=-1.0, upper=1.0).",
+                )
+            )
+        if self.mimic is not None and not isinstance(self.mimic, Mimic):
+            raise ModelError(
+                describe(
+                    f"{where} mimic",
+                    "a Mimic or None",
+                    type(self.mimic).__name__,
+                    'e.g. mimic=Mimic("finger_joint1", multiplier=-1.0).',
                 )
             )
 
@@ -349,6 +407,179 @@ class JointLimitArrays:
             frozen([x.continuous for x in limits], bool),
             frozen([j.limits is not None for j in joints], bool),
         )
+
+
+@dataclass(frozen=True, eq=False)
+class JointCoupling:
+    """How the joints of a tree follow the robot's coordinates: ``q_full = G q + b``.
+
+    The coordinates ``q`` of a robot are its independent joints (those without a
+    :class:`Mimic`), in tree order; every joint of the tree is ``q_full[j] =
+    multiplier[j] * q[master[j]] + offset[j]`` (an independent joint: its own coordinate,
+    multiplier 1, offset 0). Rates and accelerations follow with ``G`` alone (the offsets are
+    constant): ``qd_full = G qd``, ``qdd_full = G qdd``. The constraint is ideal (lossless, it
+    does no work), so the robot's dynamics are those of the tree projected by ``G``: mass matrix
+    ``G^T M G``, generalized forces ``G^T tau_full``, bias ``G^T c(q_full, G qd)`` and frame
+    Jacobians ``J G`` (the base rows and columns pass unchanged). A chain of mimic joints (a mimic
+    of a mimic) is resolved to the independent joint at its end, multipliers multiplied and
+    offsets carried through.
+
+    Built by :class:`KinematicTree` (``tree.coupling``, also ``robot.coupling``); without mimic
+    joints it is the identity (:attr:`is_identity`) and the algorithms skip it.
+
+    Attributes
+    ----------
+    independent : tuple of int
+        Indices (in ``tree.joints``) of the independent joints: column ``i`` of ``G`` is joint
+        ``independent[i]``.
+    master : tuple of int
+        For each joint of the tree, the coordinate (column of ``G``) it follows.
+    multiplier, offset : tuple of float
+        For each joint of the tree, ``G[j, master[j]]`` and ``b[j]``.
+    """
+
+    independent: tuple[int, ...]
+    master: tuple[int, ...]
+    multiplier: tuple[float, ...]
+    offset: tuple[float, ...]
+
+    @classmethod
+    def of(cls, joints: tuple[Joint, ...]) -> JointCoupling:
+        """Resolve the :class:`Mimic` joints of ``joints`` (chains followed, cycles refused).
+
+        Raises
+        ------
+        ModelError
+            Naming the joints: a mimic whose master is no joint of the tree, or mimic joints that
+            follow each other round a cycle (then no joint of the cycle is independent).
+        """
+        index = {joint.name: j for j, joint in enumerate(joints)}
+        independent = tuple(j for j, joint in enumerate(joints) if joint.mimic is None)
+        column = {j: i for i, j in enumerate(independent)}
+        master, multiplier, offset = [], [], []
+        for j in range(len(joints)):
+            chain, gain, shift, k = [j], 1.0, 0.0, j
+            while (mimic := joints[k].mimic) is not None:
+                if mimic.joint not in index:
+                    raise ModelError(
+                        describe(
+                            f"joint '{joints[k].name}' mimic",
+                            "the name of another moving joint of the tree (its master)",
+                            f"joint '{mimic.joint}', which is no joint of the tree (a fixed "
+                            "joint is none either)",
+                            f"correct the name (a URDF's <mimic joint=...>; known joints: "
+                            f"{_listed([x.name for x in joints])}), or load the joints as "
+                            'independent (from_urdf(..., mimic="independent")).',
+                        )
+                    )
+                gain, shift = gain * mimic.multiplier, gain * mimic.offset + shift
+                k = index[mimic.joint]
+                if k in chain:
+                    cycle = [joints[x].name for x in chain[chain.index(k) :]] + [joints[k].name]
+                    raise ModelError(
+                        describe(
+                            f"joint '{joints[k].name}' mimic",
+                            "a chain of mimic joints that ends at an independent joint",
+                            "a cycle: " + " -> ".join(f"'{name}'" for name in cycle),
+                            "remove the <mimic> of one joint of the cycle (that joint becomes "
+                            "the independent one).",
+                        )
+                    )
+                chain.append(k)
+            master.append(column[k])
+            multiplier.append(gain)
+            offset.append(shift)
+        return cls(independent, tuple(master), tuple(multiplier), tuple(offset))
+
+    @property
+    def n_independent(self) -> int:
+        """Number of coordinates (columns of ``G``)."""
+        return len(self.independent)
+
+    @property
+    def n_full(self) -> int:
+        """Number of joints of the tree (rows of ``G``)."""
+        return len(self.master)
+
+    @property
+    def is_identity(self) -> bool:
+        """Whether no joint is a mimic joint (``G = I``, ``b = 0``)."""
+        return self.n_independent == self.n_full
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``G`` (n_full, n_independent), read-only."""
+        g = np.zeros((self.n_full, self.n_independent))
+        g[np.arange(self.n_full), self.master] = self.multiplier
+        g.setflags(write=False)
+        return g
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """``b`` (n_full,), rad or m, read-only."""
+        b = np.array(self.offset, dtype=float)
+        b.setflags(write=False)
+        return b
+
+    def expand(self, q: np.ndarray) -> np.ndarray:
+        """``q_full = G q + b`` for numbers (the algorithms do the same on CasADi types)."""
+        return self.matrix @ np.asarray(q, dtype=float) + self.offsets
+
+    def limits(self, joints: tuple[Joint, ...]) -> tuple[JointLimits | None, ...]:
+        """The limits of each coordinate: its joint's, intersected with those of its mimics.
+
+        A mimic joint ``q_m = a q + b`` with limits ``[lo, up]`` bounds its master's coordinate
+        to ``[(lo - b) / a, (up - b) / a]`` (ends swapped for ``a < 0``) and its rate to
+        ``velocity / |a|``; these are intersected with the master's own limits (a continuous
+        master becomes bounded then). A mimic's effort limit is not carried over: the
+        coordinate's generalized force ``G^T tau_full`` is shared by the transmission, and the
+        master's own effort limit stays. A mimic with multiplier 0 (a constant joint) bounds
+        nothing.
+
+        Raises
+        ------
+        ModelError
+            If the intersection is empty, naming the master and the mimic joint.
+        """
+        result = []
+        for i, j in enumerate(self.independent):
+            own = joints[j].limits
+            lower, upper = (own.lower, own.upper) if own is not None else (-math.inf, math.inf)
+            velocity = own.velocity if own is not None else math.inf
+            given = own is not None
+            for k, joint in enumerate(joints):
+                a, b = self.multiplier[k], self.offset[k]
+                if k == j or self.master[k] != i or joint.limits is None or a == 0.0:
+                    continue
+                given = True
+                ends = sorted(((joint.limits.lower - b) / a, (joint.limits.upper - b) / a))
+                lower, upper = max(lower, ends[0]), min(upper, ends[1])
+                velocity = min(velocity, joint.limits.velocity / abs(a))
+                if lower > upper:
+                    raise ModelError(
+                        describe(
+                            f"joint '{joints[j].name}' limits with its mimic joint "
+                            f"'{joint.name}' (q = {a!r} * q_{joints[j].name} + {b!r})",
+                            "position limits that leave the master joint some range",
+                            f"none: the intersection is [{lower!r}, {upper!r}]",
+                            "check the <limit> of both joints and the mimic's multiplier and "
+                            "offset.",
+                        )
+                    )
+            if not given:
+                result.append(None)
+                continue
+            continuous = own is not None and own.continuous
+            continuous = continuous and math.isinf(lower) and math.isinf(upper)
+            effort = own.effort if own is not None else math.inf
+            result.append(JointLimits(lower, upper, velocity, effort, continuous))
+        return tuple(result)
+
+
+def _listed(names: list[str], shown: int = 12) -> str:
+    """``names`` as a list, cut after ``shown`` entries."""
+    more = f" and {len(names) - shown} more" if len(names) > shown else ""
+    return str(names[:shown]) + more
 
 
 @dataclass(frozen=True, eq=False)
@@ -405,6 +636,10 @@ class KinematicTree:
         For each joint, indices of its parent and child body.
     parent_joint : tuple of int
         For each body, the index of the joint that carries it (``-1`` for the base).
+    coupling : JointCoupling
+        How the joints follow the robot's coordinates (the identity without :class:`Mimic`
+        joints): a mimic joint's master must be a joint of the tree and mimic chains must not
+        close a cycle, else :class:`ModelError` names the joints.
     """
 
     bodies: tuple[Body, ...]
@@ -414,6 +649,7 @@ class KinematicTree:
     parent_body: tuple[int, ...] = field(init=False)
     child_body: tuple[int, ...] = field(init=False)
     parent_joint: tuple[int, ...] = field(init=False)
+    coupling: JointCoupling = field(init=False)
 
     def __post_init__(self) -> None:
         bodies, joints, frames = tuple(self.bodies), tuple(self.joints), tuple(self.frames)
@@ -496,6 +732,8 @@ class KinematicTree:
                         f"known bodies: {[b.name for b in bodies]}.",
                     )
                 )
+        coupling = JointCoupling.of(joints)
+        coupling.limits(joints)  # refuses limits that leave a master joint no range
         _check_not_degenerate(bodies, joints, parent_body, child_body, base)
         object.__setattr__(self, "bodies", bodies)
         object.__setattr__(self, "joints", joints)
@@ -504,10 +742,12 @@ class KinematicTree:
         object.__setattr__(self, "parent_body", tuple(parent_body))
         object.__setattr__(self, "child_body", tuple(child_body))
         object.__setattr__(self, "parent_joint", tuple(parent_joint))
+        object.__setattr__(self, "coupling", coupling)
 
     @property
     def n_joints(self) -> int:
-        """Number of joints (length of ``q``)."""
+        """Number of joints of the tree (length of ``q`` without mimic joints; see
+        :attr:`coupling`)."""
         return len(self.joints)
 
     @property

@@ -128,15 +128,15 @@ class Arm:
     prefix : str, optional
         Put in front of every link, joint and frame name of this arm (e.g. ``"left_"``), so that
         two copies of one URDF can share a bus. Default none.
-    mimic : {"refuse", "independent"}, optional
-        As in :func:`~freefloat.robots.from_urdf`.
+    mimic : {"couple", "independent", "refuse"}, optional
+        As in :func:`~freefloat.robots.from_urdf` (default ``"couple"``).
     """
 
     urdf: str | Path
     position: object = (0.0, 0.0, 0.0)
     rpy: object = (0.0, 0.0, 0.0)
     prefix: str = ""
-    mimic: str = "refuse"
+    mimic: str = "couple"
 
     def __post_init__(self) -> None:
         if not isinstance(self.urdf, str | os.PathLike):
@@ -296,7 +296,13 @@ def _prefixed(parts: UrdfParts, prefix: str) -> UrdfParts:
     bodies = tuple(Body(prefix + b.name, b.mass, b.com, b.inertia) for b in parts.bodies)
     joints = tuple(
         dataclasses.replace(
-            j, name=prefix + j.name, parent=prefix + j.parent, child=prefix + j.child
+            j,
+            name=prefix + j.name,
+            parent=prefix + j.parent,
+            child=prefix + j.child,
+            mimic=None
+            if j.mimic is None
+            else dataclasses.replace(j.mimic, joint=prefix + j.mimic.joint),
         )
         for j in parts.joints
     )

@@ -19,11 +19,18 @@ moving joint, a massless base with one arm) is refused by
 :class:`~freefloat.models.KinematicTree`, naming the joint or the base: Pinocchio loads such a
 file, but its ABA returns NaN for it.
 
+Mimic joints (``<mimic joint=... multiplier=... offset=...>``) are coupled by default: a mimic
+joint follows its master, ``q = multiplier * q_master + offset``, and is no coordinate of the
+robot (``robot.coupling``: ``q_full = G q + b``; mass matrix ``G^T M G``, forces ``G^T tau``,
+Jacobians ``J G``), the physics of Pinocchio's ``buildModelFromUrdf(..., mimic=True)``; chains
+are resolved, and a mimic of a joint the file does not have, or a cycle of mimics, is refused,
+naming the joints. ``mimic="independent"`` loads them as joints of their own (Pinocchio's
+default) and ``mimic="refuse"`` refuses the file (see :func:`from_urdf`).
+
 Refused, each with a message naming the link or joint: ``floating`` and ``planar`` joints inside
-the tree, closed loops (a link that is the child of two joints), negative masses, and mimic
-joints unless ``mimic="independent"`` is asked for (freefloat does not couple joints; see
-:func:`from_urdf`). A xacro file (``.xacro``, or ``<xacro:...>`` elements) is refused with the
-command that expands it. ``<limit>`` elements are read into
+the tree, closed loops (a link that is the child of two joints), negative masses. A xacro file
+(``.xacro``, or ``<xacro:...>`` elements) is refused with the command that expands it.
+``<limit>`` elements are read into
 :class:`~freefloat.models.tree.JointLimits` (``robot.joint_limits``): ``lower``/``upper``
 (revolute and prismatic; a continuous joint's position is unbounded), ``velocity`` and
 ``effort``; a missing attribute is unbounded (the URDF spec requires ``velocity`` and
@@ -40,6 +47,7 @@ An optional, freefloat-specific ``<freefloat planar="true" end_effectors="a b"/>
 from __future__ import annotations
 
 import codecs
+import dataclasses
 import math
 import os
 import re
@@ -53,13 +61,21 @@ import numpy as np
 from freefloat._core.errors import ModelError, describe, shorten
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
-from freefloat.models.tree import Body, Frame, Joint, JointLimits, Placement, inertia_tolerance
+from freefloat.models.tree import (
+    Body,
+    Frame,
+    Joint,
+    JointLimits,
+    Mimic,
+    Placement,
+    inertia_tolerance,
+)
 
 _DECLARATION = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 # What only a xacro source holds: an element with the xacro: prefix, or a ${...} substitution
 # in an attribute value (xacro output keeps the xmlns:xacro declaration, so that says nothing).
 _XACRO = re.compile(r"<\s*xacro:|=\s*(\"[^\"]*|'[^']*)\$\{")
-MIMIC = ("refuse", "independent")
+MIMIC = ("couple", "independent", "refuse")
 """What :func:`from_urdf` does with ``<mimic>`` joints (see its ``mimic`` parameter)."""
 _ENCODING = re.compile(rb"""\s*<\?xml[^>]*?\sencoding\s*=\s*["']([A-Za-z0-9._-]{1,40})["']""")
 # Byte-order marks, UTF-32 before UTF-16 (FF FE 00 00 starts like FF FE), and the first bytes
@@ -92,7 +108,7 @@ class _UrdfJoint:
     child: str
     placement: Placement
     axis: np.ndarray
-    mimic: str | None  # the joint it mimics, if any
+    mimic: Mimic | None  # the joint it mimics, with multiplier and offset, if any
     limits: JointLimits | None = None  # its <limit>, if any (None for fixed joints)
 
 
@@ -130,7 +146,7 @@ def from_urdf(
     planar: bool | None = None,
     name: str | None = None,
     end_effectors: tuple[str, ...] | None = None,
-    mimic: str = "refuse",
+    mimic: str = "couple",
 ) -> FreeFloatingRobot:
     """Load a robot from a URDF file; its root link becomes the free-floating base.
 
@@ -145,20 +161,27 @@ def from_urdf(
         Robot name; default the ``<robot name=...>`` attribute.
     end_effectors : tuple of str, optional
         End-effector frame names; default the file's ``<freefloat end_effectors=...>``, else none.
-    mimic : {"refuse", "independent"}, optional
-        What to do with joints that carry ``<mimic joint=...>`` (a gripper's second finger).
-        freefloat does not couple joints, so by default such a file is refused, naming the
-        joints. ``"independent"`` loads each mimic joint as a joint of its own, an extra degree
-        of freedom, which is what Pinocchio's ``buildModelFromUrdf`` does by default
-        (``mimic=False``).
+    mimic : {"couple", "independent", "refuse"}, optional
+        What to do with joints that carry ``<mimic joint=... multiplier=... offset=...>`` (a
+        gripper's second finger). ``"couple"`` (default) honours them: a mimic joint follows its
+        master, ``q_mimic = multiplier * q_master + offset`` (URDF defaults 1 and 0), as an
+        ideal, lossless constraint; it is no coordinate of the robot (``robot.joint_names``
+        lists the independent joints, ``robot.coupling`` holds ``q_full = G q + b``) and its
+        limits bound its master's (:attr:`~freefloat.models.FreeFloatingRobot.joint_limits`).
+        Chains (a mimic of a mimic) are resolved; a master that is no moving joint of the file
+        (a typo, a fixed joint) or a cycle of mimics is refused, naming the joints. This is the
+        physics of Pinocchio's ``buildModelFromUrdf(..., mimic=True)``. ``"independent"`` loads
+        each mimic joint as a joint of its own, an extra degree of freedom (Pinocchio's default,
+        ``mimic=False``); ``"refuse"`` refuses such a file, naming the joints.
 
     Raises
     ------
     ModelError
         For a DOCTYPE/ENTITY declaration, malformed XML, a xacro file, a merged body whose
         inertia is not positive semi-definite, a degenerate tree (a massless link at the end of a
-        moving joint), a closed loop, an unsupported joint type, mimic joints, unknown link
-        names; the message names the file and the link or joint.
+        moving joint), a closed loop, an unsupported joint type, mimic joints that cannot be
+        coupled (an unknown master, a cycle; any with ``mimic="refuse"``), unknown link names;
+        the message names the file and the link or joint.
 
     See Also
     --------
@@ -262,7 +285,7 @@ def from_urdf_string(
     name: str | None = None,
     end_effectors: tuple[str, ...] | None = None,
     where: str = "URDF",
-    mimic: str = "refuse",
+    mimic: str = "couple",
 ) -> FreeFloatingRobot:
     """Same as :func:`from_urdf` for URDF text; ``where`` prefixes error messages.
 
@@ -288,7 +311,7 @@ def from_urdf_string(
         raise ModelError(f"{where}: {error}") from None
 
 
-def urdf_parts(text: str | bytes, *, where: str = "URDF", mimic: str = "refuse") -> UrdfParts:
+def urdf_parts(text: str | bytes, *, where: str = "URDF", mimic: str = "couple") -> UrdfParts:
     """Read URDF text (or bytes) into bodies, joints and frames, without building a robot.
 
     The bodies are checked one by one (a merged body's inertia); whether the tree is degenerate
@@ -336,6 +359,8 @@ def urdf_parts(text: str | bytes, *, where: str = "URDF", mimic: str = "refuse")
     links = [_parse_link(element, where) for element in root.findall("link")]
     joints = [_parse_joint(element, where) for element in root.findall("joint")]
     _refuse_mimic(joints, where, mimic)
+    if mimic != "couple":  # "independent": each mimic joint moves on its own
+        joints = [dataclasses.replace(j, mimic=None) for j in joints]
     bodies, tree_joints, frames = _build_tree(links, joints, where)
     return UrdfParts(
         root.get("name", "robot"),
@@ -384,19 +409,20 @@ def _without_comments(text: str) -> str:
 
 def _refuse_mimic(joints: list[_UrdfJoint], where: str, mimic: str) -> None:
     coupled = [j for j in joints if j.mimic is not None and j.kind != "fixed"]
-    if not coupled or mimic == "independent":
+    if not coupled or mimic != "refuse":
         return
     first = coupled[0]
+    master = first.mimic.joint if first.mimic is not None else "?"
     more = f" (and {len(coupled) - 1} more: {[j.name for j in coupled[1:]]})" if coupled[1:] else ""
     raise ModelError(
         describe(
-            f"{where}, joint '{first.name}' <mimic joint='{first.mimic}'>{more}",
-            "joints that move independently (freefloat does not couple a joint to another)",
-            f"a mimic joint: its position follows joint '{first.mimic}' (multiplier * q + "
+            f"{where}, joint '{first.name}' <mimic joint='{master}'>{more}",
+            'joints that move independently (mimic="refuse" was asked for)',
+            f"a mimic joint: its position follows joint '{master}' (multiplier * q + "
             "offset), one degree of freedom for both",
-            "make the mimic joints fixed or delete their <mimic> elements, or load them as "
-            "independent joints (extra degrees of freedom, as Pinocchio does by default) with "
-            'mimic="independent" (in a config: mimic = "independent" under [robot]).',
+            'couple them (mimic="couple", the default), load them as independent joints '
+            '(extra degrees of freedom, as Pinocchio does by default) with mimic="independent", '
+            "or make the mimic joints fixed or delete their <mimic> elements.",
         )
     )
 
@@ -491,7 +517,8 @@ def _parse_joint(element: ET.Element, where: str) -> _UrdfJoint:
     )
     if kind != "fixed" and np.linalg.norm(axis) < 1e-12:
         raise ModelError(describe(f"{here} <axis xyz>", "a non-zero axis", axis.tolist()))
-    mimic = element.find("mimic")
+    # A fixed joint's <mimic> means nothing (talos files have them): not read.
+    mimic = None if kind == "fixed" else _parse_mimic(element.find("mimic"), here)
     return _UrdfJoint(
         name,
         kind,
@@ -499,9 +526,30 @@ def _parse_joint(element: ET.Element, where: str) -> _UrdfJoint:
         str(child.get("link")),
         _origin(element.find("origin"), here),
         axis,
-        None if mimic is None else str(mimic.get("joint", "?")),
+        mimic,
         None if kind == "fixed" else _parse_limits(element.find("limit"), kind, here),
     )
+
+
+def _parse_mimic(element: ET.Element | None, here: str) -> Mimic | None:
+    """A joint's ``<mimic joint=... multiplier=... offset=...>`` (URDF defaults 1 and 0)."""
+    if element is None:
+        return None
+    master = element.get("joint")
+    if not master:
+        raise ModelError(
+            describe(
+                f"{here} <mimic>",
+                "a joint attribute naming the joint it follows",
+                "none",
+                'e.g. <mimic joint="finger_joint1" multiplier="-1"/>.',
+            )
+        )
+    values = [
+        float(_floats(element.get(key), 1, f"{here} <mimic {key}>", (default,))[0])
+        for key, default in (("multiplier", 1.0), ("offset", 0.0))
+    ]
+    return Mimic(master, *values)
 
 
 NO_LIMIT = 1e6
@@ -638,6 +686,7 @@ def _build_tree(
                         placement,
                         joint.axis,
                         joint.limits,
+                        joint.mimic,
                     )
                 )
         stack.extend(j.child for j in reversed(children.get(link_name, [])))
@@ -762,7 +811,8 @@ def to_urdf(robot: FreeFloatingRobot) -> str:
     floats with ``repr`` precision so that :func:`from_urdf` gives back the same robot to about
     1e-16. The base kind and end effectors go into a ``<freefloat>`` element. A joint's stored
     limits (:class:`~freefloat.models.tree.JointLimits`) are written as its ``<limit>``; a
-    joint without them gets wide-open ones (urdfdom requires the element).
+    joint without them gets wide-open ones (urdfdom requires the element). A mimic joint is
+    written with its ``<mimic>`` (the joint it follows, as given, not the end of a chain).
     """
     tree = robot.tree
     lines = ['<?xml version="1.0"?>', f'<robot name="{robot.name}">']
@@ -792,6 +842,10 @@ def to_urdf(robot: FreeFloatingRobot) -> str:
             f'    <axis xyz="{_num(joint.axis)}"/>',
         ]
         lines.append(f"    {_limit_xml(joint)}")
+        if joint.mimic is not None:
+            m = joint.mimic
+            values = f'multiplier="{m.multiplier!r}" offset="{m.offset!r}"'
+            lines.append(f'    <mimic joint="{m.joint}" {values}/>')
         lines.append("  </joint>")
     for frame in tree.frames:
         lines += [
