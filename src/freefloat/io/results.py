@@ -174,7 +174,7 @@ def dense_trajectory(run: Run, points: int = DENSE_POINTS) -> dict[str, np.ndarr
 
 def joint_units(run: Run) -> tuple[list[str], list[str], list[str]]:
     """Units of each joint's position, rate and effort: rad, rad/s, N m (prismatic: m, m/s, N)."""
-    kinds = [joint.kind for joint in run.robot.tree.joints]
+    kinds = [joint.kind for joint in run.robot.joints]
     prismatic = [kind == "prismatic" for kind in kinds]
     return (
         ["m" if p else "rad" for p in prismatic],

@@ -326,7 +326,7 @@ def save_png(fig: Figure, path: str | os.PathLike) -> Path:
 
 def joint_unit(task: Any, j: int, rate: bool = False) -> str:
     """Unit of joint ``j``'s position (rad or m) or rate (rad/s or m/s)."""
-    kind = task.robot.tree.joints[j].kind
+    kind = task.robot.joints[j].kind
     base = "m" if kind == "prismatic" else "rad"
     return f"{base}/s" if rate else base
 
