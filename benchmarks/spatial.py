@@ -45,6 +45,18 @@ dual arm's compile alone takes minutes and GBs). Options: ``--cases iiwa ur5 dua
 and ur5, warm cache only, for development: the cache is freefloat's own,
 ``$FREEFLOAT_CACHE_DIR`` or ``~/.cache/freefloat/jit``, filled first if it lacks a case's
 libraries). Results: ``benchmarks/results/spatial.md`` and ``.json``, written atomically.
+
+``--formulation``: instead of the above, the two dynamics formulations of ``PointToPoint``
+(``task.formulation = "reduced"`` and ``"inverse-dynamics"``) side by side on the iiwa and UR5
+cases (or ``--cases``), ``--repeat`` times each, in this one process, in CasADi's virtual
+machine (``jit = false``: no compile, so no cache state), alternated per case: solve wall time
+(``freefloat.solve``, the transcription of every mesh included, the task's build and first
+guess not) and its CPU time, NLPs, IPOPT iterations, final points, J, the open-loop simulation
+error of the **forward** dynamics under the interpolated torques (``simulate(solution,
+task.simulation_problem())``: the inverse-dynamics phase's own dynamics integrate ``qdd`` as a
+control, which would say nothing), the largest RNEA residual at the nodes, and the SX
+instruction counts of the per-node Hessian and Jacobian Functions. Results:
+``benchmarks/results/spatial_formulation.md`` and ``.json``.
 """
 
 from __future__ import annotations
@@ -411,6 +423,150 @@ def print_row(r: dict[str, Any]) -> None:
     )
 
 
+FORMULATIONS = ("reduced", "inverse-dynamics")
+
+
+def formulation_row(case: str, formulation: str) -> dict[str, Any]:
+    """One in-process solve of ``case`` under ``formulation``, jit off (``--formulation``)."""
+    import numpy as np
+
+    from freefloat.io.build import build_robot, build_setup, build_task
+    from freefloat.io.config import load_config
+    from freefloat.transcription.derivatives import node_functions
+    from freefloat.verify import simulate
+
+    data = variant_config(CASES[case], "vm")
+    data["task"]["formulation"] = formulation
+    with tempfile.TemporaryDirectory(prefix="freefloat-formulation-") as folder:
+        path = Path(folder) / "config.toml"
+        path.write_text(dumps(data), encoding="utf-8")
+        config = load_config(path)
+    robot = build_robot(config)
+    task = build_task(config, robot)
+    setup = build_setup(config)
+    problem = task.problem()
+    functions = node_functions(problem.phases[0])
+    start, cpu_start = time.perf_counter(), time.process_time()
+    result = ff.solve(
+        problem,
+        setup.mesh,
+        scheme=setup.scheme,
+        refiner=setup.refiner,
+        ipopt=setup.ipopt,
+        limits=setup.limits,
+        warm_start=setup.warm_start,
+        derivatives=setup.derivatives,
+    )
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    row: dict[str, Any] = {
+        "case": case,
+        "formulation": formulation,
+        "wall": wall,
+        "cpu": cpu,
+        "ipopt_seconds": sum(h.solve_time for h in result.history),
+        "status": result.status.value,
+        "objective": result.objective,
+        "nlps": len(result.history),
+        "ipopt_iterations": sum(h.ipopt_iterations for h in result.history),
+        "points": result.history[-1].n_points if result.history else None,
+        "max_errors": [h.max_error for h in result.history],
+        "between_nodes": [h.between_nodes for h in result.history],
+        "hessian_instructions": functions.hessian.n_instructions(),
+        "jacobian_instructions": functions.jacobian.n_instructions(),
+    }
+    if result.solution is not None:
+        simulation = simulate(result.solution, task.simulation_problem())
+        row["sim_error"] = simulation.max_error
+        if formulation == "inverse-dynamics":
+            phase = result.solution.phase(0)
+            x = phase.states[phase.discretisation.node_state_points]
+            n, k = robot.n_joints, robot.twist_dim
+            u = phase.controls
+            rnea = robot.functions.inverse_dynamics.map(u.shape[0])
+            forces = np.asarray(
+                rnea(
+                    x[:, :n].T,
+                    x[:, n : 2 * n].T,
+                    u[:, n : 2 * n].T,
+                    u[:, 2 * n : 2 * n + k].T,
+                    u[:, 2 * n + k :].T,
+                )
+            ).T
+            forces[:, k:] -= u[:, :n]
+            row["rnea_residual"] = float(np.max(np.abs(forces)))
+    return row
+
+
+def formulation_markdown(report: dict[str, Any]) -> str:
+    lines = [
+        "# Spatial robots: reduced against inverse-dynamics formulation",
+        "",
+        f"Made by `{report['command']}` ({report['started']} UTC). Every number comes from this "
+        "one run, one process, on one machine; the two formulations alternate per case. The "
+        "machine is shared (see the load average): compare CPU s rather than wall s.",
+        "",
+        f"Machine: {report['machine']}; load average (1/5/15 min) "
+        + "/".join(f"{v:.2f}" for v in report["load_before"])
+        + " before, "
+        + "/".join(f"{v:.2f}" for v in report["load_after"])
+        + f" after. Python {report['python']}, CasADi {report['casadi']}, "
+        f"freefloat {report['freefloat']}. `jit = false` (CasADi's virtual machine), "
+        "each case's config otherwise as it is (ph-adaptive, tolerance 1e-6, IPOPT tol 1e-10, "
+        '`guess = "linear"`).',
+        "",
+        "wall: `freefloat.solve` (all meshes, transcription included); CPU: this process's "
+        "user + system time over the same span (less sensitive to the other load on the "
+        "machine); IPOPT s: the meshes' IPOPT wall time; sim error: max state "
+        "error of the forward dynamics integrated under the interpolated torques (DOP853); "
+        "RNEA residual: max |RNEA(q, qd, qdd, V0, A0) - [0; tau]| at the nodes; Hessian / "
+        "Jacobian instr.: SX instructions of the per-node derivative Functions.",
+        "",
+        "| case | formulation | wall s | CPU s | IPOPT s | NLPs | IPOPT it. | points | J | "
+        "sim error | RNEA residual | Hessian instr. | Jacobian instr. | status |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in report["runs"]:
+        lines.append(
+            f"| {r['case']} | {r['formulation']} | {fmt(r.get('wall'), '.1f')} | "
+            f"{fmt(r.get('cpu'), '.1f')} | {fmt(r.get('ipopt_seconds'), '.1f')} | "
+            f"{fmt(r.get('nlps'), 'd')} | {fmt(r.get('ipopt_iterations'), 'd')} | "
+            f"{fmt(r.get('points'), 'd')} | {fmt(r.get('objective'), '.10g')} | "
+            f"{fmt(r.get('sim_error'), '.1e')} | {fmt(r.get('rnea_residual'), '.1e')} | "
+            f"{fmt(r.get('hessian_instructions'), ',')} | "
+            f"{fmt(r.get('jacobian_instructions'), ',')} | {r.get('status', '-')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def formulation_main(args: argparse.Namespace, given: list[str]) -> int:
+    """``--formulation``: both formulations per case, in this process, jit off."""
+    cases = args.cases or list(QUICK_CASES)
+    report: dict[str, Any] = {
+        "command": shlex.join(["python", "benchmarks/spatial.py", *given]),
+        "started": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.system()}",
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+        "freefloat": ff.__version__,
+        "load_before": list(os.getloadavg()),
+        "runs": [],
+    }
+    for case in cases:
+        for formulation in FORMULATIONS * args.repeat:  # alternated: r, id, r, id, ...
+            row = formulation_row(case, formulation)
+            report["runs"].append(row)
+            print(json.dumps(row, default=str), flush=True)
+    report["load_after"] = list(os.getloadavg())
+    out = Path(
+        args.output if args.output != str(RESULTS / "spatial") else RESULTS / "spatial_formulation"
+    )
+    write_text(out.with_suffix(".json"), json.dumps(report, indent=1, default=str) + "\n")
+    text = formulation_markdown(report)
+    write_text(out.with_suffix(".md"), text)
+    print(text)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=None)
@@ -420,7 +576,17 @@ def main(argv: list[str] | None = None) -> int:
         "--quick", action="store_true", help="iiwa and ur5, warm cache only (development)"
     )
     parser.add_argument("--output", default=str(RESULTS / "spatial"))
+    parser.add_argument(
+        "--formulation",
+        action="store_true",
+        help="compare the reduced and inverse-dynamics formulations in-process (jit off)",
+    )
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="--formulation: runs of each formulation per case"
+    )
     args = parser.parse_args(argv)
+    if args.formulation:
+        return formulation_main(args, sys.argv[1:] if argv is None else argv)
     cases = args.cases or (list(QUICK_CASES) if args.quick else list(CASES))
     if args.quick:
         cases = [c for c in cases if c in QUICK_CASES] or list(QUICK_CASES)

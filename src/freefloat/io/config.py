@@ -14,7 +14,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
                        base_attitude0, base_attitude_final, max_base_rotation, max_joints,
                        guess ("linear" | "min-jerk", default "linear"),
-                       momentum (world axes) | initial_base_twist (base frame)
+                       momentum (world axes) | initial_base_twist (base frame),
+                       formulation ("reduced" | "inverse-dynamics", default "reduced")
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation ([[task.end_effector]]: several targets)
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
@@ -53,7 +54,7 @@ from freefloat._core.errors import (
 )
 from freefloat.io.expressions import evaluate
 from freefloat.models.target import TargetBody
-from freefloat.planning.point_to_point import GUESSES
+from freefloat.planning.point_to_point import FORMULATIONS, GUESSES
 from freefloat.refinement.registry import METHODS as _NAMED_METHODS
 
 SCHEMES = ("radau", "gauss")
@@ -92,6 +93,7 @@ _TASK_KEYS = (
     "guess",
     "momentum",
     "initial_base_twist",
+    "formulation",
 )
 _TARGET_KEYS = (
     "mass",
@@ -750,6 +752,8 @@ class _Reader:
             out["max_joints"] = self.integer(table["max_joints"], "task.max_joints", 1, 100_000)
         if "guess" in table:
             out["guess"] = self.string(table["guess"], "task.guess", GUESSES)
+        if "formulation" in table:
+            out["formulation"] = self.string(table["formulation"], "task.formulation", FORMULATIONS)
         if "momentum" in table and "initial_base_twist" in table:
             raise self.fail(
                 "task.momentum",

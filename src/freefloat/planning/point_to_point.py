@@ -39,12 +39,16 @@ from freefloat.ocp import (
     Problem,
     State,
 )
+from freefloat.ocp.variables import midpoint_guess
 from freefloat.planning.size import MAX_JOINTS, check_size
 
 ArrayLike = Sequence[float] | np.ndarray | float
 
 GUESSES = ("linear", "min-jerk")
 """The kinds of first-NLP guess :class:`PointToPoint` builds (its ``guess`` field)."""
+
+FORMULATIONS = ("reduced", "inverse-dynamics")
+"""How :class:`PointToPoint` writes the dynamics (its ``formulation`` field)."""
 
 GUESS_SAMPLES = 41
 """Times at which the ``"min-jerk"`` guess is sampled (the guess is interpolated linearly
@@ -232,6 +236,23 @@ class PointToPoint:
         Instead of ``momentum``: the base twist at ``t0`` (``[v0; w0]``, base frame, the model's
         convention; planar ``[v_x, v_y, w_z]``), from which the momentum follows with ``q0``,
         ``qd0`` and ``base_attitude0`` (:attr:`world_momentum`). Give one of the two at most.
+    formulation : {"reduced", "inverse-dynamics"}
+        How the dynamics enter the NLP; both are the same physics and give the same optimum.
+        ``"reduced"`` (default): ``qdd = joint_accelerations(q, qd, tau)``, the forward
+        dynamics at the momentum-consistent base twist (the articulated-body algorithm), in the
+        collocation defects. ``"inverse-dynamics"``: the joint accelerations ``qdd``, the base
+        twist ``V0`` and the base spatial acceleration ``A0`` (each ``k`` = 6, planar 3, base
+        frame) become extra controls after ``tau``; the state derivative is
+        ``[qd; qdd; attitude rate of V0's angular part]`` and two equality path constraints
+        hold at every collocation node: ``rnea`` (``inverse_dynamics(q, qd, qdd, V0, A0) -
+        [0; tau] = 0``, its ``k`` base rows, a zero base wrench, fix ``A0``) and ``momentum``
+        (``momentum(q, qd, V0) = h``, the task's momentum in base axes, zero by default). The
+        mesh error estimate then sees the dynamics only through those constraints between the
+        nodes; simulate a solution with :meth:`simulation_problem` (the forward dynamics under
+        the interpolated ``tau``). Measured (``benchmarks/results/spatial_formulation.md``): on
+        the 7-DOF reach the same optimum with three times fewer SX instructions per node
+        Hessian but more points, 47-58 s of CPU against 62 s; on the UR5 reach a worse local
+        minimum (J = 0.281 against 0.264), hence not the default.
     """
 
     robot: FreeFloatingRobot
@@ -254,6 +275,7 @@ class PointToPoint:
     guess: str = "linear"
     momentum: ArrayLike | None = None
     initial_base_twist: ArrayLike | None = None
+    formulation: str = "reduced"
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, FreeFloatingRobot):
@@ -279,6 +301,20 @@ class PointToPoint:
                     'one of "linear" or "min-jerk"',
                     repr(self.guess),  # repr: show a string as a string
                     f'guess="linear" (the default) or guess="min-jerk".{hint}',
+                )
+            )
+        if not isinstance(self.formulation, str) or self.formulation not in FORMULATIONS:
+            hint = (
+                did_you_mean(self.formulation, FORMULATIONS)
+                if isinstance(self.formulation, str)
+                else ""
+            )
+            raise ProblemDefinitionError(
+                describe(
+                    "task: formulation",
+                    'one of "reduced" or "inverse-dynamics"',
+                    repr(self.formulation),  # repr: show a string as a string
+                    'formulation="reduced" (the default) or formulation="inverse-dynamics".' + hint,
                 )
             )
         if self.q0 is None:
@@ -553,7 +589,9 @@ class PointToPoint:
 
     def __getstate__(self) -> dict[str, Any]:
         # The memo holds CasADi Functions and closures: rebuilt where the task is unpickled.
-        return {k: v for k, v in self.__dict__.items() if k != "_built_phase"}
+        return {
+            k: v for k, v in self.__dict__.items() if k not in ("_built_phase", "_phase_arguments")
+        }
 
     def _build_phase(self) -> Phase:
         robot, n = self.robot, self.n_joints
@@ -606,46 +644,188 @@ class PointToPoint:
                     for i, name in enumerate(names)
                 ]
         controls = [Control(f"tau_{labels[j]}", bounds=(u_lo[j], u_hi[j])) for j in range(n)]
-        attitude_rate = robot.functions.attitude_derivative
-        tracks = self.tracks_attitude
-        if self.has_momentum:
-            dynamics, omega_of = self._momentum_dynamics()
-        else:
-            accelerations = robot.functions.joint_accelerations
-            zero_omega = robot.functions.base_angular_velocity
-
-            def omega_of(x):
-                return zero_omega(x[0:n], x[n : 2 * n])
-
-            def dynamics(t, x, u, p):
-                q, qd = x[0:n], x[n : 2 * n]
-                rates = [qd, accelerations(q, qd, u)]
-                if tracks:
-                    rates.append(attitude_rate(x[2 * n :], zero_omega(q, qd)))
-                return ca.vertcat(*rates)
-
+        dynamics, omega_of = self._reduced_dynamics()
         w = self.weights
         lagrange = {}
         if w.effort:
             lagrange["effort"] = lambda t, x, u, p: w.effort * ca.sumsqr(u)
         if w.base:
             lagrange["base"] = lambda t, x, u, p: w.base * ca.sumsqr(omega_of(x))
-        mayer = (lambda t0, x0, tf, xf, p: w.time * (tf - t0)) if w.time else None
         boundary, path = self._targets(att0)
-        tf = self.tf
-        return Phase(
-            self.name,
-            states=states,
-            controls=controls,
-            dynamics=dynamics,
-            t0=self.t0,
-            tf=tf,
-            lagrange=lagrange or None,
-            mayer=mayer,
-            boundary_constraints=boundary,
-            path_constraints=path,
-            guess=self._guess(q0, qf, qd0, qdf, att0),
+        guess = self._guess(q0, qf, qd0, qdf, att0)
+        if self.formulation == "inverse-dynamics":
+            controls += self._inverse_dynamics_controls()
+            dynamics, omega_of_u, residuals = self._inverse_dynamics_formulation()
+            path = [*path, *residuals]
+            if w.effort:
+                lagrange["effort"] = lambda t, x, u, p: w.effort * ca.sumsqr(u[0:n])
+            if w.base:
+                lagrange["base"] = lambda t, x, u, p: w.base * ca.sumsqr(omega_of_u(u))
+            guess = self._inverse_dynamics_guess(guess, controls)
+        mayer = (lambda t0, x0, tf, xf, p: w.time * (tf - t0)) if w.time else None
+        arguments: dict[str, Any] = {
+            "states": states,
+            "controls": controls,
+            "t0": self.t0,
+            "tf": self.tf,
+            "lagrange": lagrange or None,
+            "mayer": mayer,
+            "boundary_constraints": boundary,
+            "path_constraints": path,
+            "guess": guess,
+        }
+        # What simulation_problem needs to build the same phase with the forward dynamics.
+        self.__dict__["_phase_arguments"] = arguments
+        return Phase(self.name, dynamics=dynamics, **arguments)
+
+    def _reduced_dynamics(self):
+        """``(dynamics(t, x, u, p), omega_of(x))``: ``qdd`` from the forward dynamics."""
+        if self.has_momentum:
+            return self._momentum_dynamics()
+        robot, n = self.robot, self.n_joints
+        attitude_rate = robot.functions.attitude_derivative
+        tracks = self.tracks_attitude
+        accelerations = robot.functions.joint_accelerations
+        zero_omega = robot.functions.base_angular_velocity
+
+        def omega_of(x):
+            return zero_omega(x[0:n], x[n : 2 * n])
+
+        def dynamics(t, x, u, p):
+            q, qd = x[0:n], x[n : 2 * n]
+            rates = [qd, accelerations(q, qd, u)]
+            if tracks:
+                rates.append(attitude_rate(x[2 * n :], zero_omega(q, qd)))
+            return ca.vertcat(*rates)
+
+        return dynamics, omega_of
+
+    # -- the inverse-dynamics formulation --------------------------------------------------------
+
+    def _twist_labels(self) -> tuple[str, ...]:
+        return ("x", "y", "wz") if self.robot.planar else ("x", "y", "z", "wx", "wy", "wz")
+
+    def _inverse_dynamics_controls(self) -> list[Control]:
+        """The extra controls of ``"inverse-dynamics"``: ``qdd``, ``V0``, ``A0`` (unbounded)."""
+        labels, twist = self.joint_labels, self._twist_labels()
+        return (
+            [Control(f"qdd_{label}") for label in labels]
+            + [Control(f"V0_{axis}") for axis in twist]
+            + [Control(f"A0_{axis}") for axis in twist]
         )
+
+    def _inverse_dynamics_formulation(self):
+        """``(dynamics, omega_of(u), [rnea, momentum])`` of the ``"inverse-dynamics"`` form.
+
+        The controls are ``u = [tau (n); qdd (n); V0 (k); A0 (k)]``. The state derivative
+        integrates ``qdd`` and the attitude rate of ``V0``; the path constraints make ``qdd``,
+        ``V0`` and ``A0`` the free-floating motion under ``tau``: the floating-base RNEA gives
+        a zero base wrench and the joint forces ``tau``, and ``V0`` carries the task's momentum.
+        """
+        robot, n, k = self.robot, self.n_joints, self.robot.twist_dim
+        functions = robot.functions
+        rnea, momentum = functions.inverse_dynamics, functions.momentum
+        attitude_rate = functions.attitude_derivative
+        tracks, planar = self.tracks_attitude, robot.planar
+        in_base = functions.base_momentum
+        h_world = ca.DM(self.world_momentum) if self.has_momentum else None
+
+        def omega_of_u(u):
+            twist = u[2 * n : 2 * n + k]
+            return twist[2:3] if planar else twist[3:6]
+
+        def dynamics(t, x, u, p):
+            rates = [x[n : 2 * n], u[n : 2 * n]]
+            if tracks:
+                rates.append(attitude_rate(x[2 * n :], omega_of_u(u)))
+            return ca.vertcat(*rates)
+
+        def rnea_residual(t, x, u, p):
+            q, qd = x[0:n], x[n : 2 * n]
+            tau, qdd = u[0:n], u[n : 2 * n]
+            twist, acceleration = u[2 * n : 2 * n + k], u[2 * n + k : 2 * n + 2 * k]
+            forces = rnea(q, qd, qdd, twist, acceleration)
+            return forces - ca.vertcat(ca.DM.zeros(k, 1), tau)
+
+        def momentum_residual(t, x, u, p):
+            h = momentum(x[0:n], x[n : 2 * n], u[2 * n : 2 * n + k])
+            return h if h_world is None else h - in_base(x[2 * n :], h_world)
+
+        residuals = [
+            PathConstraint("rnea", rnea_residual),
+            PathConstraint("momentum", momentum_residual),
+        ]
+        return dynamics, omega_of_u, residuals
+
+    def _inverse_dynamics_guess(self, guess: Guess, controls: Sequence[Control]) -> Guess:
+        """The guess of ``"reduced"`` with ``qdd``, ``V0`` and ``A0`` consistent with it.
+
+        ``qdd``: for ``guess="min-jerk"`` the quintic's own accelerations (at its
+        :data:`GUESS_SAMPLES` times), for ``"linear"`` finite differences of the guessed rates
+        (``numpy.gradient``); ``V0``: the
+        base twist of the task's momentum (:meth:`FreeFloatingRobot.base_twist`); ``A0``: the
+        solution of the RNEA's zero-base-wrench rows, ``M_bb A0 = -f_b(q, qd, qdd, V0, 0)``.
+        ``tau`` keeps the reduced guess's values (the neutral value when it has none).
+        """
+        robot, n, k = self.robot, self.n_joints, self.robot.twist_dim
+        functions = robot.functions
+        times, x = np.asarray(guess.time, dtype=float), np.asarray(guess.states, dtype=float)
+        m = times.size
+        q, qd = x[:, 0:n], x[:, n : 2 * n]
+        if guess.controls is None:
+            tau = np.tile([midpoint_guess(c.bounds) for c in controls[:n]], (m, 1))
+        else:
+            tau = np.asarray(guess.controls, dtype=float)
+        h = None
+        if self.has_momentum:
+            h = functions.base_momentum.map(m)(
+                x[:, 2 * n : 2 * n + robot.attitude_dim].T,
+                np.tile(self.world_momentum[:, None], (1, m)),
+            )
+            twist = np.asarray(functions.base_twist_with_momentum.map(m)(q.T, qd.T, h)).T
+        else:
+            twist = np.asarray(functions.base_twist.map(m)(q.T, qd.T)).T
+        # The guess path's own accelerations (measured on the 7-DOF reach: 12 NLPs, 89 s; the
+        # forward dynamics under the guessed torques instead: 15 NLPs, 111 s, the same J).
+        if self.guess == "min-jerk":
+            q0, qd0 = self._vector(self.q0, "q0"), self._vector(self.qd0, "qd0")
+            ends = np.stack([q0, q[-1], qd0, self._vector(self.qdf, "qdf")])
+            qdd = _Quintic(self.t0, times[-1] - self.t0, ends).evaluate(times)[2]
+        else:
+            qdd = np.gradient(qd, times, axis=0, edge_order=1)
+        free = np.asarray(
+            functions.inverse_dynamics.map(m)(q.T, qd.T, qdd.T, twist.T, np.zeros((k, m)))
+        ).T[:, :k]
+        mass = np.asarray(functions.mass_matrix.map(m)(q.T)).reshape(k + n, m, k + n)
+        acceleration = np.stack([np.linalg.solve(mass[:k, i, :k], -free[i]) for i in range(m)])
+        return Guess(
+            time=times,
+            states=x,
+            controls=np.hstack([tau, qdd, twist, acceleration]),
+            parameters=guess.parameters,
+        )
+
+    def simulation_problem(self) -> Problem:
+        """The task's problem with the forward dynamics, for simulating any formulation's result.
+
+        Same phase (states, controls, costs, constraints), its dynamics always those of
+        ``"reduced"`` (``qdd = joint_accelerations(q, qd, tau)``, ``tau`` the first ``n``
+        controls; the attitude from the momentum-consistent base twist), so that
+        :func:`freefloat.verify.simulate` integrates the physics under the interpolated
+        torques: ``simulate(result.solution, task.simulation_problem())``. For
+        ``"reduced"`` it is :meth:`problem`.
+        """
+        if self.formulation == "reduced":
+            return self.problem()
+        self.phase()
+        n = self.n_joints
+        reduced, _ = self._reduced_dynamics()
+
+        def dynamics(t, x, u, p):
+            return reduced(t, x, u[0:n], p)
+
+        phase = Phase(self.name, dynamics=dynamics, **self.__dict__["_phase_arguments"])
+        return Problem(phase, name=f"{self.robot.name}: {self.name} (forward dynamics)")
 
     def _momentum_dynamics(self):
         """``(dynamics(t, x, u, p), omega_of(x))`` under the task's nonzero world momentum.
@@ -1004,7 +1184,7 @@ class PointToPoint:
         omega = base_angular_velocities(self, x)
         return CostTerms(
             J1=float(phase.tf - phase.t0),
-            J2=float(weights @ np.sum(phase.controls**2, axis=1)),
+            J2=float(weights @ np.sum(phase.controls[:, : self.n_joints] ** 2, axis=1)),
             J3=float(weights @ np.sum(omega**2, axis=0)),
         )
 
