@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -14,6 +14,7 @@ from freefloat.io.config import Config
 from freefloat.mesh import Mesh
 from freefloat.models import FreeFloatingRobot
 from freefloat.planning import EndEffectorTarget, PointToPoint, Weights
+from freefloat.planning.capture import Capture, CaptureTolerances, CaptureWeights
 from freefloat.refinement import Refiner, get_refiner
 from freefloat.transcription import Derivatives, Gauss, Radau, Scheme
 
@@ -101,8 +102,14 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
     """The planning task of ``[task]`` for ``robot``.
 
     ``joint_bounds``, ``rate_bounds`` and ``torque_bounds`` given under ``[task]`` override the
-    robot's URDF limits; those not given come from them (see :func:`bounds_from`).
+    robot's URDF limits; those not given come from them (see :func:`bounds_from`). A task of
+    kind ``"capture"`` is built by :func:`build_capture`.
     """
+    if is_capture(config.task):
+        # A Capture has the interface the runner and the outputs read from a task (problem,
+        # phase, cost_terms, joint_labels, tracks_attitude, bound_sources, the momentum): the
+        # cast stands until io/run.py's Run.task is typed PointToPoint | Capture.
+        return cast(PointToPoint, build_capture(config, robot))
     t = config.task
     kwargs: dict[str, Any] = {}
     for key in (
@@ -116,6 +123,7 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
         "guess",
         "momentum",
         "initial_base_twist",
+        "formulation",
     ):
         if key in t:
             kwargs[key] = t[key]
@@ -139,7 +147,64 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
     return task
 
 
-def bounds_from(task: PointToPoint) -> dict[str, str]:
+CAPTURE_KEYS = (
+    "qd0",
+    "frame",
+    "t0",
+    "base_attitude0",
+    "momentum",
+    "initial_base_twist",
+    "approach_axis",
+    "keep_out",
+    "keep_out_frames",
+    "max_joints",
+)
+"""``[task]`` keys a capture task takes as they are (besides ``q0``, ``tf``, the bounds, the
+``weights`` and ``tolerances`` tables)."""
+
+
+def is_capture(task: dict[str, Any]) -> bool:
+    """True when a ``[task]`` table asks for a capture (``kind`` or ``type`` = ``"capture"``)."""
+    return task.get("kind", task.get("type")) == "capture"
+
+
+def build_capture(config: Config, robot: FreeFloatingRobot) -> Capture:
+    """The :class:`~freefloat.planning.Capture` of ``[task]`` (kind ``"capture"``) and
+    ``[target]``.
+
+    ``[task]`` keys: ``q0`` (required), ``qd0``, ``frame``, ``tf``, ``t0``, the three bounds,
+    ``base_attitude0``, ``momentum`` | ``initial_base_twist``, ``approach_axis``,
+    ``keep_out``, ``keep_out_frames``, ``max_joints``; ``[task.weights]`` ``time``, ``effort``,
+    ``base``, ``attitude``; ``[task.tolerances]`` ``position``, ``velocity``, ``axis``,
+    ``angular_velocity``.
+    """
+    t = config.task
+    if config.target is None:
+        raise ConfigError(
+            f"{config.path}:target: missing section [target] for a capture task. Fix: add "
+            "[target] with mass, inertia, position, velocity, attitude, angular_velocity, "
+            "grapple_point and grasp_axis."
+        )
+    kwargs: dict[str, Any] = {key: t[key] for key in CAPTURE_KEYS if key in t}
+    for key in ("joint_bounds", "rate_bounds", "torque_bounds"):
+        if key in t:
+            kwargs[key] = tuple(t[key])
+    if "tf" in t:
+        kwargs["tf"] = tuple(t["tf"]) if isinstance(t["tf"], list) else t["tf"]
+    try:
+        kwargs["weights"] = CaptureWeights(**t.get("weights", {"time": 1.0}))
+        if "tolerances" in t:
+            kwargs["tolerances"] = CaptureTolerances(**t["tolerances"])
+        task = Capture(robot, config.target, q0=t["q0"], **kwargs)
+        task.phase()  # validate every size and bound now, with the task's own messages
+    except FreefloatError as error:
+        raise _reraise(config, "task", error) from None
+    except TypeError as error:  # an unknown key in a table built in Python
+        raise ConfigError(f"{config.path}:task: {error}") from None
+    return task
+
+
+def bounds_from(task: PointToPoint | Capture) -> dict[str, str]:
     """Where the task's bounds come from, as ``summary.json`` records them.
 
     ``"config"`` (given under ``[task]``, which overrides the URDF), ``"urdf"`` (the robot's
