@@ -259,9 +259,9 @@ MISTAKES = [
     ("arm-prefix", BUS + ARM + "prefix = 1\n", "robot.arms[0].prefix", ["a string"]),
     (
         "mimic-value",
-        URDF + 'mimic = "couple"\n',
+        URDF + 'mimic = "yes"\n',
         "robot.mimic",
-        ["unknown value 'couple'", "independent"],
+        ["unknown value 'yes'", "couple"],
     ),
     (
         "mimic-with-library",
@@ -293,3 +293,13 @@ def test_build_errors_name_the_robot_section(tmp_path, arm_urdf):
     missing = URDF.replace("arm.urdf", "nowhere.urdf") + BUS
     with pytest.raises(ConfigError, match=r"c.toml:robot: URDF path: expected a readable file"):
         build_robot(parse_config(missing + TASK, tmp_path / "c.toml"))
+
+
+@pytest.mark.skipif(CORPUS is None, reason="example-robot-data is not installed")
+def test_a_config_couples_mimic_joints_by_default(tmp_path):
+    assert CORPUS is not None
+    urdf = CORPUS / "panda_description/urdf/panda.urdf"
+    text = f'[robot]\nurdf = "{urdf}"\n[robot.bus]\nmass = 500\nsize = [1.2, 1.2, 1.5]\n'
+    robot = build_robot(parse_config(text + TASK, tmp_path / "panda.toml"))
+    assert robot.n_joints == 8  # seven joints and one finger; the second finger follows it
+    assert len(robot.mimic_names) == 1

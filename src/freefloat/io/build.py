@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +57,7 @@ def build_robot(config: Config) -> FreeFloatingRobot:
                     f"Expected one of {list(robots.names())} (see `freefloat robots`)."
                 )
             return robots.get(spec["library"])
-        mimic = spec.get("mimic", "refuse")
+        mimic = spec.get("mimic", "couple")
         if "bus" in spec:
             bus = spec["bus"]
             arms = spec.get("arms") or [
@@ -98,7 +98,7 @@ def build_robot(config: Config) -> FreeFloatingRobot:
         raise _reraise(config, "robot", error) from None
 
 
-def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
+def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint | Capture:
     """The planning task of ``[task]`` for ``robot``.
 
     ``joint_bounds``, ``rate_bounds`` and ``torque_bounds`` given under ``[task]`` override the
@@ -107,9 +107,8 @@ def build_task(config: Config, robot: FreeFloatingRobot) -> PointToPoint:
     """
     if is_capture(config.task):
         # A Capture has the interface the runner and the outputs read from a task (problem,
-        # phase, cost_terms, joint_labels, tracks_attitude, bound_sources, the momentum): the
-        # cast stands until io/run.py's Run.task is typed PointToPoint | Capture.
-        return cast(PointToPoint, build_capture(config, robot))
+        # phase, cost_terms, joint_labels, tracks_attitude, bound_sources, the momentum).
+        return build_capture(config, robot)
     t = config.task
     kwargs: dict[str, Any] = {}
     for key in (
@@ -202,6 +201,14 @@ def build_capture(config: Config, robot: FreeFloatingRobot) -> Capture:
     except TypeError as error:  # an unknown key in a table built in Python
         raise ConfigError(f"{config.path}:task: {error}") from None
     return task
+
+
+def simulation_problem(task: PointToPoint | Capture):
+    """The problem the independent simulation integrates: the task's forward dynamics under the
+    interpolated torques (:meth:`PointToPoint.simulation_problem`; a task without one
+    simulates its own problem)."""
+    build = getattr(task, "simulation_problem", None)
+    return build() if build is not None else task.problem()
 
 
 def bounds_from(task: PointToPoint | Capture) -> dict[str, str]:

@@ -7,17 +7,23 @@ keys are errors with a "did you mean". Numbers may be written as small arithmeti
 Layout of a config file (every section but ``[robot]`` and ``[task]`` is optional)::
 
     [robot]            library = "seed_two_link" | urdf = "arm.urdf" | [robot.planar] table
-                       | [[robot.arms]] tables; mimic ("refuse" | "independent") for URDFs;
+                       | [[robot.arms]] tables; mimic ("couple" | "independent" |
+                       "refuse") for URDFs;
                        with [robot.bus]: mount_position, mount_rpy (of the urdf arm)
     [robot.bus]        mass, size, inertia, com, name      (the satellite bus the arms are on)
     [[robot.arms]]     urdf, mount_position, mount_rpy, prefix   (one table per arm)
-    [task]             q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
+    [task]             kind ("point_to_point" | "capture"; also spelled type),
+                       q0, qf, qd0, qdf, tf, t0, joint_bounds, rate_bounds, torque_bounds,
                        base_attitude0, base_attitude_final, max_base_rotation, max_joints,
                        guess ("linear" | "min-jerk", default "linear"),
                        momentum (world axes) | initial_base_twist (base frame),
                        formulation ("reduced" | "inverse-dynamics", default "reduced")
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation ([[task.end_effector]]: several targets)
+    [task] capture     q0, qd0, frame, tf, t0, the bounds, base_attitude0, momentum |
+                       initial_base_twist, approach_axis, keep_out, keep_out_frames, max_joints;
+                       [task.weights] time, effort, base, attitude; [task.tolerances]
+                       position, velocity, axis, angular_velocity (docs/capture.md)
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
@@ -27,7 +33,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [ipopt]            IPOPT options (numbers and named values; none that names a file)
     [output]           directory, figures, animation
     [target]           mass, inertia, position, attitude, velocity, angular_velocity,
-                       grapple_point, grasp_axis   (a tumbling body; carried on the Config)
+                       grapple_point, grasp_axis   (a tumbling body: what a capture task
+                       grasps)
 """
 
 from __future__ import annotations
@@ -71,10 +78,12 @@ _ROBOT_KEYS = ("library", "urdf", "planar", "arms", "bus", "mimic", "mount_posit
 _ROBOT_SOURCES = ("library", "urdf", "planar", "arms")
 _BUS_KEYS = ("mass", "size", "inertia", "com", "name")
 _ARM_KEYS = ("urdf", "mount_position", "mount_rpy", "prefix")
-_MIMIC = ("refuse", "independent")
+_MIMIC = ("couple", "independent", "refuse")
 _PLANAR_KEYS = ("masses", "inertias", "a", "b", "name")
+_TASK_KINDS = ("point_to_point", "capture")
 _TASK_KEYS = (
     "type",
+    "kind",
     "q0",
     "qf",
     "qd0",
@@ -106,6 +115,29 @@ _TARGET_KEYS = (
     "grasp_axis",
 )
 _WEIGHT_KEYS = ("time", "effort", "base")
+_CAPTURE_KEYS = (
+    "type",
+    "kind",
+    "q0",
+    "qd0",
+    "frame",
+    "tf",
+    "t0",
+    "joint_bounds",
+    "rate_bounds",
+    "torque_bounds",
+    "weights",
+    "tolerances",
+    "base_attitude0",
+    "momentum",
+    "initial_base_twist",
+    "approach_axis",
+    "keep_out",
+    "keep_out_frames",
+    "max_joints",
+)
+_CAPTURE_WEIGHT_KEYS = ("time", "effort", "base", "attitude")
+_CAPTURE_TOLERANCE_KEYS = ("position", "velocity", "axis", "angular_velocity")
 _EE_KEYS = ("frame", "position", "orientation")
 _METHOD_KEYS = (
     "scheme",
@@ -717,13 +749,27 @@ class _Reader:
             )
         return name
 
-    def task(self, table: dict[str, Any]) -> dict[str, Any]:
-        self.keys(table, _TASK_KEYS, "task.")
-        out: dict[str, Any] = {
-            "type": self.string(
-                table.get("type", "point_to_point"), "task.type", ("point_to_point",)
+    def task_kind(self, table: dict[str, Any]) -> str:
+        """``kind`` (or its older name ``type``) of the ``[task]`` table."""
+        kind, type_ = table.get("kind"), table.get("type")
+        if kind is not None and type_ is not None and kind != type_:
+            raise self.fail(
+                "task.kind",
+                "kind or type, not two different kinds",
+                f"{kind} and {type_}",
+                "keep kind = ... only.",
             )
-        }
+        name = "task.kind" if kind is not None else "task.type"
+        return self.string(
+            kind if kind is not None else (type_ or "point_to_point"), name, _TASK_KINDS
+        )
+
+    def task(self, table: dict[str, Any]) -> dict[str, Any]:
+        kind = self.task_kind(table)
+        if kind == "capture":
+            return self.capture_task(table)
+        self.keys(table, _TASK_KEYS, "task.")
+        out: dict[str, Any] = {"type": kind}
         if "q0" not in table:
             raise self.fail(
                 "task.q0", "the initial joint positions", "<missing>", "add q0 = [...]."
@@ -805,6 +851,71 @@ class _Reader:
                 "<neither>",
                 "add qf = [...] or [task.end_effector].",
             )
+        return out
+
+    def capture_task(self, table: dict[str, Any]) -> dict[str, Any]:
+        """A ``[task]`` of kind ``"capture"`` (docs/capture.md): the keys the capture task
+        takes, numbers evaluated; the target itself is the ``[target]`` section."""
+        self.keys(table, _CAPTURE_KEYS, "task.")
+        out: dict[str, Any] = {"type": "capture", "kind": "capture"}
+        if "q0" not in table:
+            raise self.fail(
+                "task.q0", "the initial joint positions", "<missing>", "add q0 = [...]."
+            )
+        for key in ("q0", "qd0", "base_attitude0", "approach_axis"):
+            if key in table:
+                out[key] = self.vector(table[key], f"task.{key}")
+        for key in ("momentum", "initial_base_twist"):
+            if key in table:
+                out[key] = self.vector(table[key], f"task.{key}")
+        if "momentum" in out and "initial_base_twist" in out:
+            raise self.fail(
+                "task.momentum",
+                "at most one of momentum and initial_base_twist (the twist gives the momentum)",
+                "<both>",
+                "remove one of the two keys.",
+            )
+        for key in ("joint_bounds", "rate_bounds", "torque_bounds"):
+            if key in table:
+                out[key] = self.bounds(table[key], f"task.{key}")
+        if "tf" in table:
+            value = table["tf"]
+            out["tf"] = (
+                self.bounds(value, "task.tf")
+                if isinstance(value, list | dict)
+                else self.positive(value, "task.tf", finite=True)
+            )
+        if "t0" in table:
+            out["t0"] = self.finite(table["t0"], "task.t0")
+        if "frame" in table:
+            out["frame"] = self.string(table["frame"], "task.frame")
+        if "keep_out" in table:
+            out["keep_out"] = self.positive(table["keep_out"], "task.keep_out", finite=True)
+        if "keep_out_frames" in table:
+            frames = table["keep_out_frames"]
+            if not isinstance(frames, list) or not all(isinstance(f, str) for f in frames):
+                raise self.fail(
+                    "task.keep_out_frames",
+                    "a list of frame names",
+                    frames,
+                    'e.g. keep_out_frames = ["link2", "end_effector"].',
+                )
+            out["keep_out_frames"] = list(frames)
+        if "max_joints" in table:
+            out["max_joints"] = self.integer(table["max_joints"], "task.max_joints", 1, 100_000)
+        weights = self.table(table, "weights", optional=True, prefix="task.")
+        self.keys(weights, _CAPTURE_WEIGHT_KEYS, "task.weights.")
+        out["weights"] = {
+            k: self.finite(weights[k], f"task.weights.{k}")
+            for k in _CAPTURE_WEIGHT_KEYS
+            if k in weights
+        } or {"time": 1.0}
+        if "tolerances" in table:
+            tolerances = self.table(table, "tolerances", prefix="task.")
+            self.keys(tolerances, _CAPTURE_TOLERANCE_KEYS, "task.tolerances.")
+            out["tolerances"] = {
+                k: self.finite(tolerances[k], f"task.tolerances.{k}") for k in tolerances
+            }
         return out
 
     def target(self, table: Any) -> TargetBody:

@@ -26,6 +26,7 @@ column as the problem names its variable: the joint torques are ``tau_*`` in bot
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 import platform
@@ -40,6 +41,7 @@ from freefloat._version import __version__
 from freefloat.io.atomic import write_json, write_text
 from freefloat.io.build import bounds_from
 from freefloat.io.run import Run
+from freefloat.planning.capture import Capture, capture_report
 from freefloat.refinement.between_nodes import BetweenNodes, check_simulation
 from freefloat.verify import base_motion
 
@@ -93,6 +95,7 @@ def summary(run: Run) -> dict[str, Any]:
             run.simulation.max_relative_error if run.simulation else None
         ),
         **_between_nodes(run),
+        **_capture(run),
         "base_rotation": _base_rotation(run),
         "wall_time_s": run.wall_time,
         "solve_wall_time_s": result.wall_time,
@@ -125,6 +128,10 @@ def _between_nodes(run: Run) -> dict[str, Any]:
             sim.states,
             psol.control(sim.time, admissible=False),
             psol.parameters,
+            # An inverse-dynamics run's path constraints hold its own residuals (RNEA,
+            # momentum) of the collocated accelerations: along the simulated physics only
+            # the state bounds mean something.
+            path=getattr(run.task, "formulation", "reduced") == "reduced",
         )
     out: dict[str, Any] = {}
     for suffix, check in (("", checks["interpolants"]), ("_simulation", checks["simulation"])):
@@ -134,6 +141,25 @@ def _between_nodes(run: Run) -> dict[str, Any]:
         key: None if check is None else check.as_dict() for key, check in checks.items()
     }
     return out
+
+
+def _capture(run: Run) -> dict[str, Any]:
+    """A capture task's evidence: the capture conditions at the collocated and at the simulated
+    final state (against the numerically integrated target), base disturbance, momentum."""
+    if not isinstance(run.task, Capture) or run.simulation is None or not run.simulation.success:
+        return {}
+    report = capture_report(run.task, run.result, run.simulation)
+    return {
+        "capture": {
+            "capture_time": report.capture_time,
+            "solution": dataclasses.asdict(report.solution),
+            "simulation": dataclasses.asdict(report.simulation),
+            "base_rotation": report.base_rotation,
+            "max_base_rate": report.max_base_rate,
+            "momentum_drift": report.momentum_drift,
+            "momentum_relative_drift": report.momentum_relative_drift,
+        }
+    }
 
 
 def _between_text(check: BetweenNodes | None) -> str:
@@ -220,8 +246,10 @@ def write_data(directory: Path, run: Run) -> dict[str, Path]:
         phase = sol.phase(0)
         traj = dense_trajectory(run)
         assert traj is not None
+        n = len(labels)
+        # The attitude states only: a capture task carries its target's states after them.
         att_names = (
-            list(phase.state_names[2 * len(labels) :])
+            list(phase.state_names[2 * n : 2 * n + run.robot.attitude_dim])
             if run.task.tracks_attitude
             else (["theta0"] if run.robot.planar else ["e0_x", "e0_y", "e0_z", "n0"])
         )
@@ -236,7 +264,9 @@ def write_data(directory: Path, run: Run) -> dict[str, Path]:
             + [_with_unit(w, "rad/s") for w in omega_names]
         )
         table = np.column_stack(
-            [traj["time"], traj["q"], traj["qd"], traj["u"], traj["attitude"], traj["omega"]]
+            # The torques: an inverse-dynamics formulation's other controls (qdd, base twist
+            # and acceleration) are in nodes.csv and solution.json.
+            [traj["time"], traj["q"], traj["qd"], traj["u"][:, :n], traj["attitude"], traj["omega"]]
         )
         files["trajectory"] = write_text(directory / "trajectory.csv", _csv(header, table))
         files["nodes"] = write_text(directory / "nodes.csv", _nodes_csv(phase, run))

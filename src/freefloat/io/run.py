@@ -13,11 +13,18 @@ from typing import Any
 
 from freefloat._core.status import Status
 from freefloat._solve import MeshIteration, Result, solve
-from freefloat.io.build import SolveSetup, build_robot, build_setup, build_task
+from freefloat.io.build import (
+    SolveSetup,
+    build_robot,
+    build_setup,
+    build_task,
+    simulation_problem,
+)
 from freefloat.io.config import Config
 from freefloat.models import FreeFloatingRobot
 from freefloat.ocp import Problem
 from freefloat.planning import CostTerms, PointToPoint
+from freefloat.planning.capture import Capture
 from freefloat.planning.size import estimate_cost
 from freefloat.transcription.derivatives import (
     compile_deferred,
@@ -37,7 +44,7 @@ class Run:
     config: Config
     method: str
     robot: FreeFloatingRobot
-    task: PointToPoint
+    task: PointToPoint | Capture
     setup: SolveSetup
     result: Result
     simulation: Simulation | None
@@ -130,7 +137,7 @@ def run_config(
         Status.SOLVED,
         Status.TOLERANCE_NOT_MET,
     ):
-        simulation = simulate(result.solution)
+        simulation = simulate(result.solution, simulation_problem(task))
         costs = task.cost_terms(result.solution)
     return Run(
         config=config,

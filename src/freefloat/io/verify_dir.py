@@ -12,7 +12,7 @@ import numpy as np
 
 from freefloat._core.errors import ConfigError, FreefloatError
 from freefloat._core.status import Status
-from freefloat.io.build import build_robot, build_task
+from freefloat.io.build import build_robot, build_task, simulation_problem
 from freefloat.io.config import load_config
 from freefloat.io.rundir import check_manifest
 from freefloat.mesh import Mesh
@@ -53,12 +53,22 @@ _RUN_FILES = ("config.toml", "solution.json", "summary.json")
 def load_solution(directory: str | Path) -> tuple[Solution, dict]:
     """Rebuild the solution saved in ``directory`` (its config.toml and solution.json).
 
+    Returns the solution and the recorded ``summary.json``; :func:`load_run` also gives the
+    rebuilt task.
+
     Raises
     ------
     ConfigError
         If a file is missing, unreadable or inconsistent (values of the wrong type, sizes that do
         not match the mesh or the config's problem); the message names the file and the key.
     """
+    solution, summary, _ = load_run(directory)
+    return solution, summary
+
+
+def load_run(directory: str | Path) -> tuple[Solution, dict, Any]:
+    """:func:`load_solution`, and the task rebuilt from the run's config (its
+    ``simulation_problem`` is what the simulation integrates)."""
     path = _results_directory(directory)
     config = load_config(path / "config.toml")
     data = _json_object(path / "solution.json")
@@ -97,7 +107,7 @@ def load_solution(directory: str | Path) -> tuple[Solution, dict]:
         solve_time=0.0,
         stats={},
     )
-    return build_solution(transcription, nlp), summary
+    return build_solution(transcription, nlp), summary, task
 
 
 def _results_directory(directory: str | Path) -> Path:
@@ -254,8 +264,8 @@ def verify_directory(directory: str | Path, *, rtol: float = 0.05) -> Verificati
     if problems:
         summary = _json_object(path / "summary.json")
         return Verification(path, None, _recorded(summary), False, problems)
-    solution, summary = load_solution(path)
-    sim = simulate(solution)
+    solution, summary, task = load_run(path)
+    sim = simulate(solution, simulation_problem(task))
     recorded = _recorded(summary)
     if recorded is None:
         agrees = False

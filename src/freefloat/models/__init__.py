@@ -29,7 +29,16 @@ from freefloat.models.quaternion import (
 from freefloat.models.robot import FreeFloatingRobot
 from freefloat.models.spatial import rotation_to_rpy, rpy_to_rotation
 from freefloat.models.target import TargetBody, TargetFunctions, TargetState, TargetTrajectory
-from freefloat.models.tree import Body, Frame, Joint, JointLimits, KinematicTree, Placement
+from freefloat.models.tree import (
+    Body,
+    Frame,
+    Joint,
+    JointCoupling,
+    JointLimits,
+    KinematicTree,
+    Mimic,
+    Placement,
+)
 
 __all__ = [
     "Body",
@@ -37,8 +46,10 @@ __all__ = [
     "Frame",
     "FreeFloatingRobot",
     "Joint",
+    "JointCoupling",
     "JointLimits",
     "KinematicTree",
+    "Mimic",
     "Placement",
     "RobotExpressions",
     "RobotFunctions",

@@ -253,6 +253,12 @@ class PointToPoint:
         the 7-DOF reach the same optimum with three times fewer SX instructions per node
         Hessian but more points, 47-58 s of CPU against 62 s; on the UR5 reach a worse local
         minimum (J = 0.281 against 0.264), hence not the default.
+    path_constraints : sequence of PathConstraint, optional
+        Extra path constraints on the task's states ``x = [q, qd, attitude...]`` and torques,
+        e.g. the collision-avoidance rows of
+        :func:`freefloat.planning.collision.collision_constraints` (which then need the base
+        attitude in the state: give ``max_base_rotation`` or an attitude target). Checked at
+        the nodes and, by the error estimates, between them.
     """
 
     robot: FreeFloatingRobot
@@ -276,6 +282,7 @@ class PointToPoint:
     momentum: ArrayLike | None = None
     initial_base_twist: ArrayLike | None = None
     formulation: str = "reduced"
+    path_constraints: Sequence[PathConstraint] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, FreeFloatingRobot):
@@ -671,7 +678,7 @@ class PointToPoint:
             "lagrange": lagrange or None,
             "mayer": mayer,
             "boundary_constraints": boundary,
-            "path_constraints": path,
+            "path_constraints": [*path, *self.path_constraints],
             "guess": guess,
         }
         # What simulation_problem needs to build the same phase with the forward dynamics.

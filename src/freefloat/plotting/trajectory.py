@@ -489,7 +489,7 @@ def figures(
 
 def _simulate(result: Any, task: Any) -> Simulation:
     if isinstance(result, PhaseSolution):
-        return simulate(result, task.problem())
+        return simulate(result, getattr(task, "simulation_problem", task.problem)())
     solution = getattr(result, "solution", result)
     return simulate(solution)
 

@@ -269,11 +269,12 @@ def check_simulation(
     parameters: np.ndarray,
     *,
     admissible: bool = True,
+    path: bool = True,
 ) -> BetweenNodes:
     """The check along a simulated motion of one phase (states integrated independently).
 
     ``controls`` are the raw control polynomials at ``time``; with ``admissible`` they are
-    projected as in the simulation itself.
+    projected as in the simulation itself. ``path=False`` checks the state bounds only.
     """
     s = (np.asarray(time, dtype=float) - t0) / (tf - t0)
     owner = mesh.interval_of(np.clip(s, 0.0, 1.0))
@@ -286,6 +287,7 @@ def check_simulation(
         np.asarray(owner, dtype=int),
         n_intervals=mesh.n_intervals,
         admissible=admissible,
+        path=path,
     )
     return BetweenNodes("simulation", int(np.asarray(time).size), admissible, (found,))
 
