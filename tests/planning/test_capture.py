@@ -488,3 +488,12 @@ def test_spatial_capture_by_a_seven_joint_arm():
     assert report.solution.position <= 1e-9 and report.solution.velocity <= 1e-9
     assert report.simulation.position <= 1e-6 and report.simulation.velocity <= 1e-6
     assert report.simulation.axis <= 1e-5 and report.simulation.angular_velocity <= 1e-5
+
+
+def test_extra_path_constraints_reach_the_phase(robot):
+    # The hook for collision rows (freefloat.planning.collision) on the capture's states.
+    extra = ff.PathConstraint("joint1_window", lambda t, x, u, p: x[0], (-3.0, 3.0))
+    task = _task(robot, keep_out=0.2, path_constraints=[extra])
+    names = [c.name for c in task.phase().path_constraints]
+    assert "joint1_window" in names
+    assert len(names) >= 2  # the keep-out rows are kept beside it

@@ -248,6 +248,12 @@ class Capture:
         not among the default frames). Default none.
     keep_out_frames : sequence of str, optional
         The robot frames kept out. Default: every frame but ``frame``.
+    path_constraints : sequence of PathConstraint, optional
+        More path constraints on the states ``x = [q, qd, attitude, target...]`` (the layout of
+        :class:`~freefloat.planning.PointToPoint` first) and the torques: e.g. the rows of
+        :func:`freefloat.planning.collision.collision_constraints` for the links against the
+        bus, a world obstacle or the target (a ``CollisionBody`` whose ``motion(t, x)`` is
+        the target's position). Checked at the nodes and between them.
     name : str
         Phase name. Default ``"capture"``.
     max_joints : int
@@ -292,6 +298,7 @@ class Capture:
     tolerances: CaptureTolerances = field(default_factory=CaptureTolerances)
     keep_out: float | None = None
     keep_out_frames: Sequence[str] | None = None
+    path_constraints: Sequence[PathConstraint] = ()
     name: str = "capture"
     max_joints: int = MAX_JOINTS
 
@@ -692,7 +699,7 @@ class Capture:
             lagrange=lagrange or None,
             mayer=mayer if (w.time or w.attitude) else None,
             boundary_constraints=self._capture_constraints(),
-            path_constraints=self._keep_out_constraints(),
+            path_constraints=[*self._keep_out_constraints(), *self.path_constraints],
             guess=self._guess(q0, att0),
         )
 
