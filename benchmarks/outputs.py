@@ -6,9 +6,12 @@ about 0.1 s), in three variants:
 
 * ``no-figures``: ``--no-figures``: config, data files, manifest and report, no PNG, no GIF;
 * ``no-animation``: ``--no-animation``: the seven PNG figures too;
-* ``full``: the default, figures and ``animation.gif``;
-* ``full-helper``: the same with ``FREEFLOAT_FIGURE_HELPER=on``: half of the drawing in a
-  forked helper process (code without that switch draws everything in one process anyway);
+* ``full``: the default, figures and ``animation.gif`` (drawn by a forked child process that
+  starts before the data files are written, where the platform allows; code before that
+  change draws them in the one process);
+* ``full-serial``: the same with ``FREEFLOAT_FIGURE_HELPER=off``: everything in the one process;
+* ``full-helper``: the same with ``FREEFLOAT_FIGURE_HELPER=on``: the drawing split in two
+  processes side by side (half of it in a further child);
 
 and, as the floor under every row, ``start-up``: ``freefloat --version`` (interpreter and
 argparse, no solve). Each variant runs ``--repeats`` times (default 7); within a repeat the
@@ -54,12 +57,14 @@ VARIANTS: dict[str, list[str]] = {
     "no-figures": ["solve", "{config}", "--out", "{out}", "--force", "--quiet", "--no-figures"],
     "no-animation": ["solve", "{config}", "--out", "{out}", "--force", "--quiet", "--no-animation"],
     "full": ["solve", "{config}", "--out", "{out}", "--force", "--quiet"],
+    "full-serial": ["solve", "{config}", "--out", "{out}", "--force", "--quiet"],
     "full-helper": ["solve", "{config}", "--out", "{out}", "--force", "--quiet"],
 }
-# Environment of a variant: ``full-helper`` forks a helper process for half of the figures and
-# the GIF (freefloat.outputs.in_two); ``full`` draws them all in the one process (the default).
+# Environment of a variant: ``full`` is the default (no switch set); ``full-serial`` draws
+# everything in the one process; ``full-helper`` splits the drawing in two processes
+# (freefloat.outputs.in_two).
 ENVIRONMENT = {
-    "full": {"FREEFLOAT_FIGURE_HELPER": "off"},
+    "full-serial": {"FREEFLOAT_FIGURE_HELPER": "off"},
     "full-helper": {"FREEFLOAT_FIGURE_HELPER": "on"},
 }
 # The entry point the installed ``freefloat`` script runs, as a ``-c`` program so that the
@@ -73,7 +78,9 @@ def run_once(
     """One whole process of ``variant`` with the freefloat package of ``source``."""
     out = scratch / f"out-{code}-{variant}"
     args = [a.format(config=config, out=out) for a in VARIANTS[variant]]
-    env = dict(os.environ, PYTHONPATH=str(source), **ENVIRONMENT.get(variant, {}))
+    env = dict(os.environ, PYTHONPATH=str(source))
+    env.pop("FREEFLOAT_FIGURE_HELPER", None)  # the default, unless the variant sets it
+    env.update(ENVIRONMENT.get(variant, {}))
     env.pop("MPLBACKEND", None)  # as in a user's shell: no backend chosen for matplotlib
     row: dict[str, Any] = {"variant": variant, "code": code, "load": os.getloadavg()[0]}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -150,7 +157,7 @@ def ratios(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for code in dict.fromkeys(r["code"] for r in rows):
         base = by.get((code, "no-figures"), {}).get("wall")
-        for variant in ("no-animation", "full", "full-helper"):
+        for variant in ("no-animation", "full", "full-serial", "full-helper"):
             wall = by.get((code, variant), {}).get("wall")
             if base and wall:
                 out.append(
@@ -195,9 +202,12 @@ def markdown(report: dict[str, Any]) -> str:
         ),
         "Variants: `start-up` = `freefloat --version`; `no-figures` = `freefloat solve CONFIG "
         "--out DIR --force --quiet --no-figures` (data files and report); `no-animation` = the "
-        "same with `--no-animation` instead (the PNG figures too); `full` = neither flag "
-        "(figures and `animation.gif`, drawn in the one process); `full-helper` = `full` with "
-        "`FREEFLOAT_FIGURE_HELPER=on` (half of the drawing in a forked helper process). "
+        "same with `--no-animation` instead (the PNG figures too); `full` = neither flag, "
+        "the default (figures and `animation.gif`; the current code draws them in a forked "
+        "child process started before the data files are written, earlier code in the one "
+        "process); `full-serial` = `full` with `FREEFLOAT_FIGURE_HELPER=off` (all in the one "
+        "process); `full-helper` = `full` with `FREEFLOAT_FIGURE_HELPER=on` (the drawing split "
+        "in two processes side by side). "
         "wall: the whole "
         "process, median and range over the repeats; CPU: its user + system time (median); "
         "solve: the solve's own wall time, from `summary.json`; size: the results directory; "

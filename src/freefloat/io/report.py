@@ -86,6 +86,23 @@ CAPTIONS: dict[str, str] = {
         "Mesh refinement history: one row per mesh iteration, each interval coloured by its "
         "number of collocation points."
     ),
+    "capture_distance": (
+        "Capture: distance from the end effector to the grapple point (m, log scale) along the "
+        "independent simulation, against the target's numeric motion; the capture instant "
+        "dashed."
+    ),
+    "capture_speed": (
+        "Capture: speed of the end effector relative to the grapple point, |v_ee − v_g| "
+        "(m/s, log scale); zero at capture is an impact-free grasp."
+    ),
+    "capture_momentum": (
+        "Capture: the chaser's world momentum p (kg m/s) and L about its CoM (kg m²/s) along the "
+        "simulation, and its drift from the task's momentum (log scale): conservation."
+    ),
+    "capture_clearance": (
+        "Capture: clearance of the kept-out frames from the target, their distance to its CoM "
+        "less the keep-out radius (m); positive is clear."
+    ),
 }
 
 _MIME = (

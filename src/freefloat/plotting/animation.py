@@ -8,6 +8,14 @@ from the zero-momentum base angular velocity, see
 joint positions. Planar robots are drawn in their plane; spatial robots as two orthographic
 projections (x-y and x-z). The limits are fixed over all frames and both axes share one scale.
 
+A capture task (:class:`~freefloat.planning.capture.Capture`) also draws its target at its
+numeric pose (:meth:`~freefloat.models.TargetBody.trajectory`) in each frame: the body as the
+uniform box of its mass and principal inertia (see :func:`_target_box`), its CoM, the grapple
+point, the grasp axis through it and the keep-out circle when the task has one. The scene is the
+chaser's CoM frame (inertial: the CoM drifts at ``p / M`` in the world frame under a linear
+momentum), so the target is drawn at its world pose less that drift, ``(t - t0) p / M``: the end
+effector meets the grapple point at capture.
+
 Frames are rendered with matplotlib's Agg canvas: the static part (axes, ticks, labels, the
 end-effector path) once, without a layout engine, then per frame only the moving artists
 blitted on it (all links one line, so a 7-joint arm costs what a 2-link one does), with the
@@ -27,6 +35,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.io.atomic import atomic_open
+from freefloat.planning.capture import Capture
 from freefloat.plotting._style import ResultLike, color, phase_of, plain_text
 from freefloat.plotting.trajectory import base_motion
 
@@ -49,8 +58,8 @@ def animate(
     Parameters
     ----------
     result : Result, Solution or PhaseSolution
-    task : PointToPoint
-        The task the result solves (its robot).
+    task : PointToPoint or Capture
+        The task the result solves (its robot; a capture's target is drawn too).
     path : path-like
         GIF file to write (atomically).
     frames : int
@@ -76,7 +85,11 @@ def animate(
     motion = base_motion(result, task, points=(int(frames) - 1) * _OVERSAMPLE + 1)
     pick = slice(None, None, _OVERSAMPLE)
     time = motion.time[pick]
-    scene = _Scene.build(robot, motion.q[pick], motion.attitude[pick])
+    target = None
+    if isinstance(task, Capture):
+        drift = np.outer(time - phase.t0, task.com_velocity)  # the chaser's CoM, world frame
+        target = _TargetScene.build(task, time, drift)
+    scene = _Scene.build(robot, motion.q[pick], motion.attitude[pick], target=target)
     span = phase.tf - phase.t0
     seconds = float(np.clip(span, 3.0, 12.0)) if duration is None else float(duration)
     if not np.isfinite(seconds) or seconds <= 0:
@@ -126,7 +139,7 @@ def animate(
 class _Scene:
     """World positions of everything drawn, per frame (arrays of shape (frames, points, dim))."""
 
-    def __init__(self, bodies, base_box, edges, ee, com, planar, base):
+    def __init__(self, bodies, base_box, edges, ee, com, planar, base, target=None):
         self.bodies = bodies  # (F, B, d): body frame origins (joint positions)
         self.base = base  # index of the base body in ``bodies``
         self.base_box = base_box  # (F, C, d): corners of the base square / cube
@@ -134,9 +147,17 @@ class _Scene:
         self.ee = ee  # (F, E, d): end-effector positions
         self.com = com  # (d,): system centre of mass (the origin)
         self.planar = planar
+        self.target: _TargetScene | None = target  # a capture's target, or None
 
     @classmethod
-    def build(cls, robot: Any, q: np.ndarray, attitude: np.ndarray) -> _Scene:
+    def build(
+        cls,
+        robot: Any,
+        q: np.ndarray,
+        attitude: np.ndarray,
+        *,
+        target: _TargetScene | None = None,
+    ) -> _Scene:
         tree, f = robot.tree, robot.functions
         count, d = q.shape[0], robot.position_dim
         qT, attT = q.T, attitude.T
@@ -164,11 +185,17 @@ class _Scene:
             axis=1,
         )
         box = _base_box(robot, attitude, base_pos)
-        return cls(bodies, box, edges, ee, np.zeros(d), robot.planar, tree.base)
+        return cls(bodies, box, edges, ee, np.zeros(d), robot.planar, tree.base, target)
 
     def limits(self, axes: tuple[int, int]) -> tuple[tuple[float, float], tuple[float, float]]:
         """Square limits (same span on both axes) that hold every frame, with a margin."""
         points = [self.bodies, self.base_box, self.ee]
+        if self.target is not None:
+            target = self.target
+            points += [target.box, target.grapple[:, None], target.axis]
+            if target.keep_out is not None:
+                reach = target.keep_out * np.eye(target.centre.shape[1])
+                points += [target.centre[:, None] + reach, target.centre[:, None] - reach]
         cloud = np.concatenate([p.reshape(-1, p.shape[-1]) for p in points])[:, list(axes)]
         lo, hi = cloud.min(axis=0), cloud.max(axis=0)
         centre, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) * 1.12 + 1e-3
@@ -216,6 +243,70 @@ def _base_box(robot: Any, attitude: np.ndarray, base_pos: np.ndarray) -> np.ndar
         rotations = Rotation.from_quat(attitude).as_matrix()
     centres = base_pos + np.einsum("kij,j->ki", rotations, centre)
     return centres[:, None, :] + np.einsum("kij,cj->kci", rotations, corners)
+
+
+class _TargetScene:
+    """World positions of a capture's target per frame, in the chaser's CoM frame."""
+
+    def __init__(self, box, centre, grapple, axis, keep_out):
+        self.box = box  # (F, C, d): corners of the box (planar: closed rectangle, 5 points)
+        self.centre = centre  # (F, d): the target's CoM
+        self.grapple = grapple  # (F, d): the grapple point
+        self.axis = axis  # (F, 2, d): ends of the grasp axis segment drawn through the grapple
+        self.keep_out = keep_out  # radius of the keep-out circle (m), or None
+
+    @classmethod
+    def build(cls, task: Any, time: np.ndarray, com: np.ndarray) -> _TargetScene:
+        """The target of ``task`` at ``time``, less the chaser's CoM drift ``com`` (F, d)."""
+        planar, d = task.robot.planar, task.robot.position_dim
+        motion = task.target.trajectory(time)
+        half, axes = _target_box(task.target)
+        if planar:  # the rectangle in the plane; z is a principal axis of a planar target
+            inplane = np.argsort(np.abs(axes[2]))[:2]
+            u, v = axes[:, inplane[0]] * half[inplane[0]], axes[:, inplane[1]] * half[inplane[1]]
+            signs = [(-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1)]
+            corners = np.array([a * u + b * v for a, b in signs])
+        else:
+            corners = np.array(
+                [
+                    axes @ (half * np.array([x, y, z]))
+                    for x in (-1, 1)
+                    for y in (-1, 1)
+                    for z in (-1, 1)
+                ]
+            )
+        world = np.einsum("kij,cj->kci", motion.rotation, corners)[:, :, :d]
+        centre = motion.position[:, :d] - com
+        grapple = motion.grapple_position[:, :d] - com
+        length = 0.6 * float(np.max(half))
+        direction = motion.grasp_axis[:, :d]
+        axis = np.stack([grapple - length * direction, grapple + 0.5 * length * direction], 1)
+        keep_out = None if task.keep_out is None else float(task.keep_out)
+        return cls(centre[:, None, :] + world, centre, grapple, axis, keep_out)
+
+
+def _target_box(target: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Half-sizes (3,) and axes (3, 3; columns, body frame) of the box drawn for a target.
+
+    The uniform box of the target's mass and principal inertia (side ``a`` along principal
+    axis 1 from ``I_1 = m (b^2 + c^2) / 12``: ``a^2 = 6 (I_2 + I_3 - I_1) / m``), along its
+    principal axes (the body axes when the inertia is diagonal), then shrunk about the CoM so
+    that the grapple point lies on its surface when that point is inside it (a grapple fixture
+    is on the surface). A grapple point outside the box (on a boom) is left where it is: the
+    animation draws a line from the CoM to it.
+    """
+    inertia = np.asarray(target.inertia, dtype=float)
+    if np.allclose(inertia, np.diag(np.diag(inertia)), rtol=0, atol=1e-12 * np.abs(inertia).max()):
+        moments, axes = np.diag(inertia).copy(), np.eye(3)
+    else:
+        moments, axes = np.linalg.eigh(inertia)
+    total = moments.sum()
+    half = 0.5 * np.sqrt(np.maximum(6.0 * (total - 2.0 * moments) / float(target.mass), 0.0))
+    half = np.maximum(half, 1e-3 * max(float(half.max()), 1e-3))
+    reach = float(np.max(np.abs(axes.T @ np.asarray(target.grapple_point, dtype=float)) / half))
+    if 1e-3 < reach < 1.0:
+        half = half * reach
+    return half, axes
 
 
 # Edges of the cube whose corners _base_box lists (index bits: x, y, z).
@@ -316,16 +407,24 @@ class _ViewArtists:
         (self.links,) = ax.plot([], [], color=color(0), lw=3.0, solid_capstyle="round", **moving)
         (self.joints,) = ax.plot([], [], "o", color="k", ms=4.5, mfc="white", mew=1.2, **moving)
         (self.ee,) = ax.plot([], [], "o", color=color(3), ms=6, **moving)
+        self.target = _TargetArtists(ax, scene) if scene.target is not None else None
         # Legend proxies: the animated artists are not drawn with the static background.
         ax.plot([], [], marker="+", color="k", ms=10, mew=1.2, ls="none", label="system CoM")
         ax.plot([], [], "o", color=color(3), ms=6, label="end effector")
         ax.plot([], [], color=color(1), lw=1.2, label="end-effector path")
+        if self.target is not None:
+            self.target.legend(ax)
         ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
-        self.moving = [self.base_fill] if self.base_fill is not None else []
+        # Drawn in this order: the target behind the robot.
+        self.moving = [] if self.target is None else list(self.target.moving)
+        if self.base_fill is not None:
+            self.moving.append(self.base_fill)
         self.moving += [self.base, self.trace, self.links, self.joints, self.ee, self.com]
 
     def update(self, k: int) -> None:
         s, v = self.scene, self.view
+        if self.target is not None:
+            self.target.update(k, v)
         box = s.base_box[k][:, v]
         if s.planar:
             self.base.set_data(box[:, 0], box[:, 1])
@@ -349,3 +448,83 @@ class _ViewArtists:
         self.ee.set_data(ee[:, 0], ee[:, 1])
         trace = s.ee[: k + 1, 0][:, v]
         self.trace.set_data(trace[:, 0], trace[:, 1])
+
+
+TARGET_GID = "capture_target"
+"""``gid`` of the artist that draws a capture's target body in the animation (the filled
+rectangle of a planar robot, the box's edges in each projection of a spatial one); the grapple
+point, the grasp axis and the keep-out circle are ``capture_grapple``, ``capture_grasp_axis``
+and ``capture_keep_out``."""
+
+_TARGET_FILL, _TARGET_EDGE = "#f2dcb8", "#a0522d"
+
+
+class _TargetArtists:
+    """A capture's target in one projection: body, CoM, grapple point, grasp axis, keep-out."""
+
+    def __init__(self, ax: Any, scene: _Scene) -> None:
+        assert scene.target is not None
+        self.target, self.planar = scene.target, scene.planar
+        moving = {"animated": True}
+        self.fill = None
+        if scene.planar:
+            from matplotlib.patches import Polygon
+
+            self.fill = Polygon(
+                np.zeros((4, 2)), closed=True, fc=_TARGET_FILL, ec="none", gid=TARGET_GID, **moving
+            )
+            ax.add_patch(self.fill)
+        outline_gid = "capture_target_outline" if scene.planar else TARGET_GID
+        (self.outline,) = ax.plot([], [], color=_TARGET_EDGE, lw=1.2, gid=outline_gid, **moving)
+        (self.keep_out,) = ax.plot(
+            [], [], color=_TARGET_EDGE, lw=0.8, ls="--", gid="capture_keep_out", **moving
+        )
+        (self.arm,) = ax.plot([], [], color=_TARGET_EDGE, lw=0.8, ls=":", **moving)
+        (self.com,) = ax.plot([], [], "+", color=_TARGET_EDGE, ms=7, mew=1.0, **moving)
+        (self.axis,) = ax.plot([], [], color=color(2), lw=1.4, gid="capture_grasp_axis", **moving)
+        (self.grapple,) = ax.plot(
+            [], [], "o", color=color(2), ms=5, mfc="white", mew=1.4, gid="capture_grapple", **moving
+        )
+        self.moving = [a for a in (self.fill, self.outline) if a is not None]
+        if self.target.keep_out is not None:
+            self.moving.append(self.keep_out)
+        self.moving += [self.arm, self.com, self.axis, self.grapple]
+        angle = np.linspace(0.0, 2.0 * np.pi, 65)
+        self.circle = np.column_stack([np.cos(angle), np.sin(angle)])
+
+    def legend(self, ax: Any) -> None:
+        """Legend proxies of the target's artists."""
+        if self.planar:
+            from matplotlib.patches import Rectangle
+
+            proxy = Rectangle((0, 0), 0, 0, fc=_TARGET_FILL, ec=_TARGET_EDGE)
+            ax.add_patch(proxy)  # zero size: only its legend entry shows (the limits are set)
+            proxy.set_label("target (inertia box)")
+        else:
+            ax.plot([], [], color=_TARGET_EDGE, lw=1.2, label="target (inertia box)")
+        ax.plot(
+            [], [], "o-", color=color(2), ms=5, mfc="white", mew=1.4, label="grapple, grasp axis"
+        )
+
+    def update(self, k: int, v: list[int]) -> None:
+        t = self.target
+        box = t.box[k][:, v]
+        if self.planar:
+            self.outline.set_data(box[:, 0], box[:, 1])
+            if self.fill is not None:
+                self.fill.set_xy(box[:4])
+        else:
+            xs, ys = [], []
+            for a, b in _CUBE_EDGES:
+                xs += [box[a, 0], box[b, 0], np.nan]
+                ys += [box[a, 1], box[b, 1], np.nan]
+            self.outline.set_data(xs, ys)
+        centre, grapple = t.centre[k][v], t.grapple[k][v]
+        if t.keep_out is not None:
+            ring = centre + t.keep_out * self.circle
+            self.keep_out.set_data(ring[:, 0], ring[:, 1])
+        self.arm.set_data([centre[0], grapple[0]], [centre[1], grapple[1]])
+        self.com.set_data([centre[0]], [centre[1]])
+        ends = t.axis[k][:, v]
+        self.axis.set_data(ends[:, 0], ends[:, 1])
+        self.grapple.set_data([grapple[0]], [grapple[1]])
