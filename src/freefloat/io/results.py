@@ -209,6 +209,27 @@ def joint_units(run: Run) -> tuple[list[str], list[str], list[str]]:
     )
 
 
+def control_units(run: Run) -> list[str]:
+    """The unit of each control: the joint torques (N m, N), then an inverse-dynamics
+    formulation's joint accelerations, base twist and base acceleration (``qdd_*``, ``V0_*``,
+    ``A0_*``; linear ``x y z``, angular ``w*``)."""
+    q_units, _, tau_units = joint_units(run)
+    n = len(tau_units)
+    names = run.result.solution.phase(0).control_names if run.result.solution else ()
+    units = list(tau_units)
+    for name in names[n:]:
+        kind, _, axis = name.partition("_")
+        angular = axis.startswith("w")
+        if kind == "qdd":
+            joint = names[n:].index(name)
+            units.append(f"{q_units[joint]}/s^2")
+        elif kind == "V0":
+            units.append("rad/s" if angular else "m/s")
+        else:
+            units.append("rad/s^2" if angular else "m/s^2")
+    return units
+
+
 def _attitude_unit(name: str) -> str:
     # theta0 is an angle; the quaternion's components (e0_*, n0) are pure numbers.
     return "rad" if name.startswith("theta") else "-"
@@ -283,9 +304,9 @@ def _nodes_csv(phase, run: Run) -> str:
         _with_unit(name, unit)
         for name, unit in zip(phase.state_names, state_units(run, phase.state_names), strict=True)
     ]
-    tau_units = joint_units(run)[2]
     controls = [
-        _with_unit(name, unit) for name, unit in zip(phase.control_names, tau_units, strict=True)
+        _with_unit(name, unit)
+        for name, unit in zip(phase.control_names, control_units(run), strict=True)
     ]
     writer.writerow(["kind", "interval", _with_unit("time", "s"), *states, *controls])
     disc = phase.discretisation
