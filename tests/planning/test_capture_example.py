@@ -88,3 +88,19 @@ def test_planar_example_solves_and_meets_the_capture_from_its_summary():
     assert sim["position"] <= 1e-6 and sim["velocity"] <= 1e-6
     assert sim["axis"] <= 1e-6 and sim["angular_velocity"] <= 1e-6
     assert capture["momentum_relative_drift"] <= 1e-10
+
+
+def test_the_summary_gives_the_keep_out_clearance(tmp_path):
+    from freefloat.io.config import parse_config
+    from freefloat.io.results import summary
+    from freefloat.io.run import run_config
+
+    path = Path(__file__).parents[2] / "examples" / "planar_capture.toml"
+    text = path.read_text().replace("[task]\n", "[task]\nkeep_out = 0.2\n", 1)
+    run = run_config(parse_config(text, tmp_path / "keep_out.toml"))
+    assert run.result.success, run.result.message
+    clearance = summary(run)["capture"]["clearance"]
+    frames, values = run.task.clearance_along(run.simulation.time, run.simulation.states)
+    assert clearance["min_clearance"] == pytest.approx(float(values.min()))
+    assert clearance["frame"] in frames and clearance["keep_out"] == 0.2
+    assert clearance["min_clearance"] >= -1e-6  # the keep-out constraint holds along the motion

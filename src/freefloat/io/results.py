@@ -149,8 +149,22 @@ def _capture(run: Run) -> dict[str, Any]:
     if not isinstance(run.task, Capture) or run.simulation is None or not run.simulation.success:
         return {}
     report = capture_report(run.task, run.result, run.simulation)
+    along = run.task.clearance_along(run.simulation.time, run.simulation.states)
+    clearance = None
+    if along is not None:
+        frames, values = along
+        worst = np.unravel_index(int(np.argmin(values)), values.shape)
+        clearance = {
+            "min_clearance": float(values[worst]),
+            "frame": frames[worst[1]],
+            "time": float(run.simulation.time[worst[0]]),
+            "keep_out": run.task.keep_out,
+        }
     return {
         "capture": {
+            # The kept-out frames' clearance from the target along the simulation (None
+            # without keep_out): its minimum, which frame and when.
+            "clearance": clearance,
             "capture_time": report.capture_time,
             "solution": dataclasses.asdict(report.solution),
             "simulation": dataclasses.asdict(report.simulation),

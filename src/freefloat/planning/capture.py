@@ -898,6 +898,42 @@ class Capture:
         keys = ("position", "velocity", "axis", "omega")
         return {key: np.asarray(v).ravel() for key, v in zip(keys, out, strict=True)}
 
+    def clearance_along(
+        self, times: np.ndarray, states: np.ndarray
+    ) -> tuple[tuple[str, ...], np.ndarray] | None:
+        """Each kept-out frame's distance to the target's CoM minus ``keep_out`` (m), along
+        chaser states ``(m, nx)`` at ``times`` (the target from its numeric motion); None
+        without ``keep_out``.
+
+        Returns the frame names and the clearances, shape ``(m, frames)``: negative inside.
+        """
+        keep = self._keep_out()
+        if keep is None:
+            return None
+        radius, frames = keep
+        robot, n = self.robot, self.n_joints
+        k_att, k = robot.attitude_dim, robot.position_dim
+        time = np.asarray(times, dtype=float)
+        x = np.asarray(states, dtype=float)
+        m = time.size
+        q = x[:, :n].T
+        attitude = x[:, 2 * n : 2 * n + k_att].T
+        unit = attitude if robot.planar else attitude / np.linalg.norm(attitude, axis=0)
+        f = robot.functions
+        com = np.outer(time - self.t0, self.com_velocity).T
+        base_at = f.base_position.map(m)(q, unit, com)
+        centre = self.target.trajectory(time).position[:, :k]
+        clearance = np.column_stack(
+            [
+                np.linalg.norm(
+                    np.asarray(f.frame_position(name).map(m)(q, base_at, unit)).T - centre, axis=1
+                )
+                - radius
+                for name in frames
+            ]
+        )
+        return tuple(frames), clearance
+
     def grapple_at(self, t: float) -> dict[str, np.ndarray]:
         """The grapple frame at ``t`` from the target's numeric motion (``TargetBody.state_at``),
         in the task's layout (planar: ``x``, ``y`` and the rate about ``z``)."""

@@ -159,24 +159,12 @@ def capture_evidence(task: Capture, simulation: Any) -> CaptureEvidence:
     target = task.target.trajectory(time)
     distance = np.linalg.norm(ee_position - target.grapple_position[:, :k], axis=1)
     speed = np.linalg.norm(ee_velocity - target.grapple_velocity[:, :k], axis=1)
-    unit = attitude if robot.planar else attitude / np.linalg.norm(attitude, axis=0)
     names = ("p_x", "p_y", "L_z") if robot.planar else ("p_x", "p_y", "p_z", "L_x", "L_y", "L_z")
     clearance, radius, frames = None, None, ()
-    if task.keep_out is not None:
-        radius, frames = task._keep_out() or (None, ())
-        f = robot.functions
-        com = np.outer(time - task.t0, task.com_velocity).T
-        base_at = f.base_position.map(m)(q, unit, com)
-        centre = target.position[:, :k]
-        clearance = np.column_stack(
-            [
-                np.linalg.norm(
-                    np.asarray(f.frame_position(name).map(m)(q, base_at, unit)).T - centre, axis=1
-                )
-                - radius
-                for name in frames
-            ]
-        )
+    along = task.clearance_along(time, x)
+    if along is not None:
+        frames, clearance = along
+        radius = task.keep_out
     return CaptureEvidence(
         time=time,
         capture_time=float(time[-1]),
