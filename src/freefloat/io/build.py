@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,6 +16,7 @@ from freefloat.mesh import Mesh
 from freefloat.models import FreeFloatingRobot
 from freefloat.planning import EndEffectorTarget, PointToPoint, Weights
 from freefloat.planning.capture import Capture, CaptureTolerances, CaptureWeights
+from freefloat.planning.detumble import CaptureAndDetumble, DetumbleWeights
 from freefloat.refinement import Refiner, get_refiner
 from freefloat.transcription import Derivatives, Gauss, Radau, Scheme
 
@@ -200,7 +202,62 @@ def build_capture(config: Config, robot: FreeFloatingRobot) -> Capture:
         raise _reraise(config, "task", error) from None
     except TypeError as error:  # an unknown key in a table built in Python
         raise ConfigError(f"{config.path}:task: {error}") from None
+    if "detumble" in t:
+        build_detumble(config, task)
     return task
+
+
+DETUMBLE_KEYS = ("duration", "torque_bounds", "max_grasp_force", "max_grasp_torque")
+"""``[task.detumble]`` keys taken as they are (besides the ``weights`` table)."""
+
+
+def build_detumble(config: Config, capture: Capture) -> CaptureAndDetumble:
+    """The :class:`~freefloat.planning.CaptureAndDetumble` of ``[task.detumble]`` after
+    ``capture``; afterwards ``capture.detumble`` is it.
+
+    ``[task.detumble]`` keys: ``duration`` (s, fixed or ``[lo, hi]``; default ``[0.1, 60]``),
+    ``torque_bounds`` (default the capture's), ``max_grasp_force`` (N), ``max_grasp_torque``
+    (N m); ``[task.detumble.weights]`` ``time``, ``effort`` (default ``time = 1``).
+    """
+    from freefloat._core.checks import check_keys
+
+    table = config.task["detumble"]
+    where = f"{config.path}:task.detumble"
+    # A Config assembled in Python has not been through parse_config: check its keys here too.
+    check_keys(table, (*DETUMBLE_KEYS, "weights"), str(config.path), "task.detumble.")
+    check_keys(
+        table.get("weights", {}), ("time", "effort"), str(config.path), "task.detumble.weights."
+    )
+    kwargs: dict[str, Any] = {key: table[key] for key in DETUMBLE_KEYS if key in table}
+    for key in ("duration", "torque_bounds"):
+        if isinstance(kwargs.get(key), list):
+            kwargs[key] = tuple(kwargs[key])
+    try:
+        plan = CaptureAndDetumble(
+            capture, weights=DetumbleWeights(**table.get("weights", {"time": 1.0})), **kwargs
+        )
+        plan.phase()  # validate the bounds and sizes now, with the task's own messages
+    except FreefloatError as error:
+        raise ConfigError(_detumble_message(where, str(error))) from None
+    return plan
+
+
+def _detumble_message(where: str, text: str) -> str:
+    """``detumble: weights: time: expected ...`` as ``file:task.detumble.weights.time: ...``."""
+    for prefix in ("detumble: ", "task: "):
+        text = text.removeprefix(prefix)
+    keys = []
+    parts = text.split(": ")
+    while len(parts) > 1 and re.fullmatch(r"[a-z_]+", parts[0]):
+        keys.append(parts.pop(0))
+    return f"{'.'.join([where, *keys])}: {': '.join(parts)}"
+
+
+def problem_of(task: PointToPoint | Capture):
+    """The problem a run solves: the task's, or the two-phase problem of a capture with a
+    detumble phase (``capture.detumble``)."""
+    plan = getattr(task, "detumble", None)
+    return plan.problem() if plan is not None else task.problem()
 
 
 def simulation_problem(task: PointToPoint | Capture):

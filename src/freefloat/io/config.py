@@ -24,6 +24,9 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
                        initial_base_twist, approach_axis, keep_out, keep_out_frames, max_joints;
                        [task.weights] time, effort, base, attitude; [task.tolerances]
                        position, velocity, axis, angular_velocity (docs/capture.md)
+    [task.detumble]    (capture only) duration, torque_bounds, max_grasp_force,
+                       max_grasp_torque; [task.detumble.weights] time, effort: the detumble
+                       phase after the capture (planar robots; docs/capture.md)
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
@@ -135,9 +138,12 @@ _CAPTURE_KEYS = (
     "keep_out",
     "keep_out_frames",
     "max_joints",
+    "detumble",
 )
 _CAPTURE_WEIGHT_KEYS = ("time", "effort", "base", "attitude")
 _CAPTURE_TOLERANCE_KEYS = ("position", "velocity", "axis", "angular_velocity")
+_DETUMBLE_KEYS = ("duration", "weights", "torque_bounds", "max_grasp_force", "max_grasp_torque")
+_DETUMBLE_WEIGHT_KEYS = ("time", "effort")
 _EE_KEYS = ("frame", "position", "orientation")
 _METHOD_KEYS = (
     "scheme",
@@ -760,6 +766,18 @@ class _Reader:
                 "keep kind = ... only.",
             )
         name = "task.kind" if kind is not None else "task.type"
+        given = kind if kind is not None else type_
+        if isinstance(given, str) and given.replace("_", "-") in (
+            "capture-detumble",
+            "capture-and-detumble",
+        ):
+            raise self.fail(
+                name,
+                f"one of {list(_TASK_KINDS)}: the detumble phase is a table of a capture task",
+                given,
+                'write kind = "capture" and add a [task.detumble] table (duration, '
+                "max_grasp_force, ...; docs/capture.md).",
+            )
         return self.string(
             kind if kind is not None else (type_ or "point_to_point"), name, _TASK_KINDS
         )
@@ -768,6 +786,13 @@ class _Reader:
         kind = self.task_kind(table)
         if kind == "capture":
             return self.capture_task(table)
+        if "detumble" in table:
+            raise self.fail(
+                "task.detumble",
+                'a [task.detumble] table only on a capture task (kind = "capture")',
+                f"<a {kind} task with [task.detumble]>",
+                'set kind = "capture" with a [target], or remove [task.detumble].',
+            )
         self.keys(table, _TASK_KEYS, "task.")
         out: dict[str, Any] = {"type": kind}
         if "q0" not in table:
@@ -916,6 +941,35 @@ class _Reader:
             out["tolerances"] = {
                 k: self.finite(tolerances[k], f"task.tolerances.{k}") for k in tolerances
             }
+        if "detumble" in table:
+            out["detumble"] = self.detumble(self.table(table, "detumble", prefix="task."))
+        return out
+
+    def detumble(self, table: dict[str, Any]) -> dict[str, Any]:
+        """The ``[task.detumble]`` table of a capture task: the phase after the capture."""
+        self.keys(table, _DETUMBLE_KEYS, "task.detumble.")
+        out: dict[str, Any] = {}
+        if "duration" in table:
+            value = table["duration"]
+            out["duration"] = (
+                self.bounds(value, "task.detumble.duration")
+                if isinstance(value, list | dict)
+                else self.positive(value, "task.detumble.duration", finite=True)
+            )
+        if "torque_bounds" in table:
+            out["torque_bounds"] = self.bounds(
+                table["torque_bounds"], "task.detumble.torque_bounds"
+            )
+        for key in ("max_grasp_force", "max_grasp_torque"):
+            if key in table:
+                out[key] = self.positive(table[key], f"task.detumble.{key}", finite=True)
+        weights = self.table(table, "weights", optional=True, prefix="task.detumble.")
+        self.keys(weights, _DETUMBLE_WEIGHT_KEYS, "task.detumble.weights.")
+        out["weights"] = {
+            k: self.finite(weights[k], f"task.detumble.weights.{k}")
+            for k in _DETUMBLE_WEIGHT_KEYS
+            if k in weights
+        } or {"time": 1.0}
         return out
 
     def target(self, table: Any) -> TargetBody:

@@ -103,6 +103,11 @@ CAPTIONS: dict[str, str] = {
         "Capture: clearance of the kept-out frames from the target, their distance to its CoM "
         "less the keep-out radius (m); positive is clear."
     ),
+    "detumble_grasp_wrench": (
+        "Detumble: the force |F| (N) and the torque about the target's CoM (N m) the end "
+        "effector applies to the held target, at the collocation nodes and along the "
+        "independent simulation of the detumble phase, with their limits."
+    ),
 }
 
 _MIME = (

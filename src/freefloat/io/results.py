@@ -42,6 +42,7 @@ from freefloat.io.atomic import write_json, write_text
 from freefloat.io.build import bounds_from
 from freefloat.io.run import Run
 from freefloat.planning.capture import Capture, capture_report
+from freefloat.planning.detumble import detumble_report
 from freefloat.refinement.between_nodes import BetweenNodes, check_simulation
 from freefloat.verify import base_motion
 
@@ -172,7 +173,48 @@ def _capture(run: Run) -> dict[str, Any]:
             "max_base_rate": report.max_base_rate,
             "momentum_drift": report.momentum_drift,
             "momentum_relative_drift": report.momentum_relative_drift,
+            # With a [task.detumble] table: the second phase (None without one).
+            "detumble": _detumble(run),
         }
+    }
+
+
+def _detumble(run: Run) -> dict[str, Any] | None:
+    """The detumble phase's evidence (:func:`~freefloat.planning.detumble.detumble_report`):
+    grasp wrench peaks against the limits, joint rates at the end, the total momentum through
+    both phases of the simulation, base disturbance. None without a detumble phase."""
+    plan = getattr(run.task, "detumble", None)
+    sim = run.simulation
+    second = getattr(sim, "detumble", None)
+    if plan is None or second is None or not second.success or run.result.solution is None:
+        return None
+    report = detumble_report(plan, run.result, sim, second)
+    return {
+        "capture_time": report.capture_time,
+        "end_time": report.end_time,
+        "duration": report.duration,
+        "grasp_wrench": {
+            "force_limit": report.grasp_force_limit,
+            "torque_limit": report.grasp_torque_limit,
+            "max_force_solution": report.max_grasp_force_solution,
+            "max_torque_solution": report.max_grasp_torque_solution,
+            "max_force_simulation": report.max_grasp_force_simulation,
+            "max_torque_simulation": report.max_grasp_torque_simulation,
+        },
+        "final_joint_rates_solution": list(report.final_joint_rates_solution),
+        "final_joint_rates_simulation": list(report.final_joint_rates_simulation),
+        "momentum": {
+            "start": list(report.momentum_start),
+            "before_capture": list(report.momentum_before_capture),
+            "after_capture": list(report.momentum_after_capture),
+            "end": list(report.momentum_end),
+            "drift": report.momentum_drift,
+            "relative_drift": report.momentum_relative_drift,
+        },
+        "base_rotation": report.base_rotation,
+        "max_base_rate": report.max_base_rate,
+        "final_base_rate": report.final_base_rate,
+        "max_simulation_error": report.simulation_error,
     }
 
 

@@ -18,6 +18,7 @@ from freefloat.io.build import (
     build_robot,
     build_setup,
     build_task,
+    problem_of,
     simulation_problem,
 )
 from freefloat.io.config import Config
@@ -38,6 +39,27 @@ from freefloat.verify import Simulation, simulate
 
 
 @dataclass(frozen=True)
+class CaptureSimulation(Simulation):
+    """The capture phase's simulation (every field of :class:`~freefloat.verify.Simulation`),
+    with the detumble phase's, for a capture task with a detumble phase (``task.detumble``).
+
+    Each phase is simulated on its own from its collocated initial state
+    (``simulate(solution, phase=k)``): what ``Run.simulation`` is for a one-phase task, this is
+    for the capture, so that the outputs written for the capture read it unchanged.
+
+    Attributes
+    ----------
+    detumble : Simulation or None
+        The detumble phase's simulation (DOP853, under its interpolated torques).
+    detumble_solution : PhaseSolution or None
+        The detumble phase of the solution (its controls drive ``detumble``).
+    """
+
+    detumble: Simulation | None = None
+    detumble_solution: Any = None
+
+
+@dataclass(frozen=True)
 class Run:
     """One solved config: inputs, result, verification."""
 
@@ -48,6 +70,8 @@ class Run:
     setup: SolveSetup
     result: Result
     simulation: Simulation | None
+    """The independent simulation of the task's (first) phase; a :class:`CaptureSimulation`,
+    which also holds the detumble phase's, for a capture with a detumble phase."""
     costs: CostTerms | None
     wall_time: float
     signal: int | None = None
@@ -91,7 +115,8 @@ def run_config(
     robot = build_robot(config) if robot is None else robot
     task = build_task(config, robot)
     setup = build_setup(config)
-    problem = task.problem()
+    # A capture with a [task.detumble] table solves both phases (task.detumble.problem()).
+    problem = problem_of(task)
     if progress is None and (verbose or callback is not None):
         progress = _print
     if progress is not None:
@@ -138,6 +163,14 @@ def run_config(
         Status.TOLERANCE_NOT_MET,
     ):
         simulation = simulate(result.solution, simulation_problem(task))
+        if getattr(task, "detumble", None) is not None:
+            # The detumble phase on its own, from its collocated initial state: both phases
+            # are checked independently (the capture's simulation is the one above).
+            second = simulate(result.solution, phase=1)
+            fields = {f.name: getattr(simulation, f.name) for f in dataclasses.fields(Simulation)}
+            simulation = CaptureSimulation(
+                **fields, detumble=second, detumble_solution=result.solution.phase(1)
+            )
         costs = task.cost_terms(result.solution)
     return Run(
         config=config,

@@ -45,6 +45,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.models import FreeFloatingRobot
+from freefloat.models.collision import Box, CollisionBody, Sphere
 from freefloat.models.target import TargetBody
 from freefloat.ocp import (
     BoundaryConstraint,
@@ -258,6 +259,18 @@ class Capture:
         Phase name. Default ``"capture"``.
     max_joints : int
         As in :class:`~freefloat.planning.PointToPoint`.
+    collision_bodies : sequence of CollisionBody, optional
+        Planar robots: shapes on the robot's frames (the bus box, link capsules:
+        :func:`freefloat.robots.collision_geometry.frame_capsules`), world obstacles and the
+        target (:func:`target_collision_body`), kept ``collision_margin`` apart along the
+        approach by :func:`freefloat.planning.collision.collision_constraints` (path
+        constraints ``collision_<a>_<b>``). The animation draws them. Default none.
+    collision_margin : float
+        Smallest surface distance between the checked pairs, m. Default 0.
+    collision_pairs : sequence of (str, str), optional
+        The pairs checked; default those of ``collision_constraints`` (links against the bus,
+        non-adjacent links, every robot body against every world body). Leave the grasping
+        link against the target out: it touches the target at capture.
 
     Notes
     -----
@@ -301,6 +314,9 @@ class Capture:
     path_constraints: Sequence[PathConstraint] = ()
     name: str = "capture"
     max_joints: int = MAX_JOINTS
+    collision_bodies: Sequence[CollisionBody] = ()
+    collision_margin: float = 0.0
+    collision_pairs: Sequence[Sequence[str]] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.target, TargetBody):
@@ -380,6 +396,17 @@ class Capture:
         if robot.planar:
             self._check_planar_target()
         self._keep_out()  # validated now
+        if self.collision_bodies and not robot.planar:
+            raise ProblemDefinitionError(
+                describe(
+                    "task: collision_bodies",
+                    "collision bodies on a planar capture (the collision rows read the state "
+                    "[q, qd, attitude]; a spatial capture's state also carries the target's "
+                    "attitude)",
+                    f"{len(self.collision_bodies)} bodies on a spatial robot",
+                    "use keep_out for a spatial capture, or a planar robot.",
+                )
+            )
 
     # -- what the outputs read (the interface of PointToPoint) -----------------------------------
 
@@ -426,6 +453,17 @@ class Capture:
     def targets(self) -> tuple:
         """No fixed end-effector target (the grapple point moves): empty."""
         return ()
+
+    @property
+    def detumble(self) -> Any:
+        """The :class:`~freefloat.planning.CaptureAndDetumble` built on this capture, or None.
+
+        Set when a ``CaptureAndDetumble(capture, ...)`` is built (the last one built wins): the
+        outputs that receive the capture task (the animation, the capture figures) then draw
+        the detumble phase too. :meth:`problem` stays the capture alone; the two-phase problem
+        is ``capture.detumble.problem()``.
+        """
+        return self.__dict__.get("_detumble")
 
     @property
     def approach(self) -> np.ndarray:
@@ -699,7 +737,11 @@ class Capture:
             lagrange=lagrange or None,
             mayer=mayer if (w.time or w.attitude) else None,
             boundary_constraints=self._capture_constraints(),
-            path_constraints=[*self._keep_out_constraints(), *self.path_constraints],
+            path_constraints=[
+                *self._keep_out_constraints(),
+                *self._collision_constraints(q0, att0),
+                *self.path_constraints,
+            ],
             guess=self._guess(q0, att0),
         )
 
@@ -786,6 +828,23 @@ class Capture:
                 "capture_angular_velocity", angular_velocity, tol.bounds("angular_velocity")
             ),
         ]
+
+    def _collision_constraints(self, q0: np.ndarray, att0: np.ndarray) -> list[PathConstraint]:
+        if not self.collision_bodies:
+            return []
+        from freefloat.planning.collision import collision_constraints
+
+        return collision_constraints(
+            self.robot,
+            list(self.collision_bodies),
+            float(self.collision_margin),
+            q0=q0,
+            attitude0=att0,
+            tracks_attitude=True,
+            pairs=self.collision_pairs,
+            com_velocity=self.com_velocity,
+            t0=self.t0,
+        )
 
     def _keep_out_constraints(self) -> list[PathConstraint]:
         spec = self._keep_out()
@@ -946,6 +1005,58 @@ class Capture:
             "axis": s.grasp_axis[:k],
             "omega": omega,
         }
+
+
+def target_collision_body(
+    target: TargetBody, *, shape: str = "sphere", size: float | None = None, name: str = "target"
+) -> CollisionBody:
+    """A planar target as a world :class:`~freefloat.models.collision.CollisionBody` that
+    follows its torque-free motion (closed form: the CoM on its line, the angle at its constant
+    rate about ``z``), for :attr:`Capture.collision_bodies`.
+
+    Parameters
+    ----------
+    target : TargetBody
+        A target in the x-y plane (as a planar :class:`Capture` needs).
+    shape : {"sphere", "box"}
+        A sphere about the CoM (radius ``size``, default the distance to the grapple point), or
+        the uniform box of the target's mass and principal inertia (``a^2 = 6 (I_2 + I_3 - I_1)
+        / m`` along each principal axis, as the animation draws it) scaled by ``size`` (default
+        1).
+    name : str
+        The body's name in constraint names. Default ``"target"``.
+    """
+    if shape not in ("sphere", "box"):
+        raise ProblemDefinitionError(
+            describe("target_collision_body: shape", "'sphere' or 'box'", repr(shape))
+        )
+    if size is not None and (not _is_real(size) or not math.isfinite(size) or size <= 0):
+        raise ProblemDefinitionError(
+            describe("target_collision_body: size", "a number > 0", repr(size), "e.g. 0.3.")
+        )
+    if shape == "sphere":
+        radius = float(np.linalg.norm(target.grapple_point)) if size is None else float(size)
+        geometry: Any = Sphere(radius)
+    else:
+        inertia = np.asarray(target.inertia, dtype=float)
+        moments, axes = np.linalg.eigh(inertia)
+        sides = np.sqrt(np.maximum(6.0 * (moments.sum() - 2.0 * moments) / target.mass, 1e-12))
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] = -axes[:, 0]
+        geometry = Box(sides * (1.0 if size is None else float(size)), rotation=axes)
+    r0 = np.asarray(target.position, dtype=float)
+    v = np.asarray(target.velocity, dtype=float)
+    w = float(np.asarray(target.angular_velocity)[2])
+    e_z, n = float(target.attitude[2]), float(target.attitude[3])
+    angle0, t0 = 2.0 * math.atan2(e_z, n), float(target.t0)
+
+    def motion(t, x):
+        theta = angle0 + w * (t - t0)
+        c, si = ca.cos(theta), ca.sin(theta)
+        rotation = ca.vertcat(ca.horzcat(c, -si, 0), ca.horzcat(si, c, 0), ca.horzcat(0, 0, 1))
+        return rotation, ca.DM(r0) + ca.DM(v) * (t - t0)
+
+    return CollisionBody(name, geometry, motion=motion)
 
 
 @dataclass(frozen=True)
@@ -1125,4 +1236,5 @@ __all__ = [
     "CaptureWeights",
     "capture_errors",
     "capture_report",
+    "target_collision_body",
 ]

@@ -142,7 +142,7 @@ class CaptureAndDetumble:
                     describe(f"detumble: {key}", "a bound > 0", repr(value), "e.g. 5.0.")
                 )
         lo, hi = self._duration()
-        if not 0 < lo <= hi:
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
             raise ProblemDefinitionError(
                 describe(
                     "detumble: duration",
@@ -151,6 +151,28 @@ class CaptureAndDetumble:
                     "e.g. (0.1, 60.0).",
                 )
             )
+
+        if not isinstance(self.weights, DetumbleWeights):
+            raise ProblemDefinitionError(
+                describe(
+                    "detumble: weights",
+                    "a DetumbleWeights",
+                    repr(self.weights),
+                    "use DetumbleWeights(time=..., effort=...).",
+                )
+            )
+        # The capture knows the detumble planned after it (``Capture.detumble``): the outputs
+        # that receive the capture task (animation, capture figures) draw both phases.
+        self.capture.__dict__["_detumble"] = self
+
+    def __getstate__(self) -> dict[str, object]:
+        skip = ("_problem", "_phase", "_wrench", "_along")
+        return {k: v for k, v in self.__dict__.items() if k not in skip}
+
+    @property
+    def duration_bounds(self) -> tuple[float, float]:
+        """The detumble phase's length bounds ``(lo, hi)`` (s; equal when fixed)."""
+        return self._duration()
 
     def _duration(self) -> tuple[float, float]:
         d = self.duration
@@ -402,5 +424,288 @@ class CaptureAndDetumble:
             guess=guess,
         )
 
+    # -- numeric evidence ----------------------------------------------------------------------
 
-__all__ = ["TARGET_FRAME", "CaptureAndDetumble", "DetumbleWeights"]
+    @property
+    def stack_com_velocity(self) -> np.ndarray:
+        """Velocity of the stack's CoM (world, m/s): ``p_s / M``."""
+        return self.stack_momentum[:2] / self.stack.total_mass
+
+    def grasp_wrench_along(
+        self, times: np.ndarray, states: np.ndarray, controls: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The grasp wrench at detumble states ``(m, 2n+1)`` and torques ``(m, n)``.
+
+        Returns the force ``(m, 2)`` (N, world axes) and the torque about the target's CoM
+        ``(m,)`` (N m): :meth:`grasp_wrench` at each row.
+        """
+        time = np.atleast_1d(np.asarray(times, dtype=float))
+        m, n = time.size, self.capture.n_joints
+        x = np.asarray(states, dtype=float).reshape(m, -1)[:, : 2 * n + 1]
+        u = np.asarray(controls, dtype=float).reshape(m, -1)[:, :n]
+        force, torque = self.grasp_wrench().map(m)(time[None, :], x.T, u.T)
+        return np.asarray(force).T, np.asarray(torque).ravel()
+
+    def stack_momentum_along(self, states: np.ndarray) -> np.ndarray:
+        """The stack's world momentum ``[p_x, p_y, L_z]`` (m, 3) along detumble states.
+
+        The base twist of the stack's reduced dynamics (under :attr:`stack_momentum`, seen in
+        base axes through the attitude), then ``stack.momentum_world``: it checks that the
+        simulated attitude carries the momentum's direction.
+        """
+        n = self.capture.n_joints
+        f = self.stack.functions
+        x = np.atleast_2d(np.asarray(states, dtype=float))
+        m = x.shape[0]
+        q, qd, theta = x[:, :n].T, x[:, n : 2 * n].T, x[:, 2 * n : 2 * n + 1].T
+        h = f.base_momentum.map(m)(theta, np.tile(self.stack_momentum[:, None], (1, m)))
+        twist = f.base_twist_with_momentum.map(m)(q, qd, h)
+        return np.asarray(f.momentum_world.map(m)(q, qd, twist, theta)).T
+
+    def momentum_at_capture(self, state: np.ndarray) -> np.ndarray:
+        """The stack's world momentum just after capture, from the chaser's state just before.
+
+        The chaser's base twist at ``state`` (its own reduced dynamics under its momentum)
+        applied to the stack (``stack.momentum_world``): the momentum of the target held rigidly
+        by an end effector that moves as the chaser's did. Equal to :attr:`stack_momentum` when
+        the capture is impact-free (the end effector moves with the grapple point).
+        """
+        task, n = self.capture, self.capture.n_joints
+        robot = task.robot
+        x = np.asarray(state, dtype=float).ravel()
+        q, qd, theta = x[:n], x[n : 2 * n], x[2 * n : 2 * n + 1]
+        twist = robot.base_twist(q, qd, momentum=robot.base_momentum(theta, task.world_momentum))
+        return np.asarray(self.stack.momentum_world(q, qd, twist, theta), dtype=float).ravel()
+
+    def system_momentum_along(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Chaser plus target world momentum ``[p_x, p_y, L_z]`` (m, 3) along capture states.
+
+        The chaser's momentum rebuilt from its states (the capture's twist map), the target's
+        from its **numeric** motion (:meth:`TargetBody.trajectory`), the angular part about
+        their common CoM: what the stack carries after capture.
+        """
+        task = self.capture
+        robot, n = task.robot, task.n_joints
+        f = robot.functions
+        time = np.atleast_1d(np.asarray(times, dtype=float))
+        x = np.atleast_2d(np.asarray(states, dtype=float))
+        m = x.shape[0]
+        q, qd, theta = x[:, :n].T, x[:, n : 2 * n].T, x[:, 2 * n : 2 * n + 1].T
+        h = f.base_momentum.map(m)(theta, np.tile(task.world_momentum[:, None], (1, m)))
+        twist = f.base_twist_with_momentum.map(m)(q, qd, h)
+        chaser = np.asarray(f.momentum_world.map(m)(q, qd, twist, theta)).T
+        target = task.target.trajectory(time)
+        m_c, m_t = robot.total_mass, float(task.target.mass)
+        c_c = np.outer(time - task.t0, chaser[0, :2] / m_c)  # the chaser's CoM (world)
+        v_c = chaser[:, :2] / m_c
+        r_t, v_t = target.position[:, :2], target.velocity[:, :2]
+        com = (m_c * c_c + m_t * r_t) / (m_c + m_t)
+
+        def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+        spin = np.einsum(
+            "kij,jl,kl->ki",
+            target.rotation,
+            np.asarray(task.target.inertia),
+            target.angular_velocity_body,
+        )[:, 2]
+        angular = chaser[:, 2] + spin + m_c * cross(c_c - com, v_c) + m_t * cross(r_t - com, v_t)
+        return np.column_stack([chaser[:, :2] + m_t * v_t, angular])
+
+    def target_pose_along(self, times: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The held target along detumble states: CoM ``(m, 2)`` and body angle ``(m,)``.
+
+        World frame (the chaser's inertial frame of the capture): the stack's base placed so that
+        its CoM is at :attr:`stack_com0` ``+ (t - t0) p_s / M``. Also returns the grapple point
+        (the end effector) ``(m, 2)``.
+        """
+        task, n = self.capture, self.capture.n_joints
+        f = self.stack.functions
+        time = np.atleast_1d(np.asarray(times, dtype=float))
+        x = np.atleast_2d(np.asarray(states, dtype=float))
+        m = x.shape[0]
+        q, theta = x[:, :n].T, x[:, 2 * n : 2 * n + 1].T
+        com = self.stack_com0[:, None] + np.outer(self.stack_com_velocity, time - task.t0)
+        base = f.base_position.map(m)(q, theta, com)
+        centre = np.asarray(f.frame_position(TARGET_FRAME).map(m)(q, base, theta)).T
+        angle = np.asarray(f.frame_orientation(TARGET_FRAME).map(m)(q, theta)).ravel()
+        grapple = np.asarray(f.frame_position(str(task.frame)).map(m)(q, base, theta)).T
+        return centre, angle, grapple
+
+    def base_positions_along(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """World base position ``(m, 2)`` of the stack along detumble states (see
+        :meth:`target_pose_along`)."""
+        task, n = self.capture, self.capture.n_joints
+        f = self.stack.functions
+        time = np.atleast_1d(np.asarray(times, dtype=float))
+        x = np.atleast_2d(np.asarray(states, dtype=float))
+        m = x.shape[0]
+        q, theta = x[:, :n].T, x[:, 2 * n : 2 * n + 1].T
+        com = self.stack_com0[:, None] + np.outer(self.stack_com_velocity, time - task.t0)
+        return np.asarray(f.base_position.map(m)(q, theta, com)).T
+
+
+@dataclass(frozen=True)
+class DetumbleReport:
+    """A solved :class:`CaptureAndDetumble`, checked along the independent simulations.
+
+    Each phase is simulated on its own (``freefloat.verify.simulate(solution, phase=k)``,
+    DOP853), from its collocated initial state.
+
+    Attributes
+    ----------
+    capture_time, end_time, duration : float
+        ``tf`` of the capture, ``tf2`` of the detumble and ``tf2 - tf``, s.
+    grasp_force_limit, grasp_torque_limit : float or None
+        The bounds of the task (N, N m).
+    max_grasp_force_solution, max_grasp_torque_solution : float
+        Largest ``|F|`` (N) and ``|tau|`` (N m) at the collocation nodes (the constrained
+        points), from the collocated states and torques.
+    max_grasp_force_simulation, max_grasp_torque_simulation : float
+        The same along the simulation of the detumble phase, under its interpolated torques.
+    final_joint_rates_solution, final_joint_rates_simulation : tuple of float
+        ``qd(tf2)`` (rad/s): the stack at rest, collocated and simulated.
+    momentum_start : tuple of float
+        Chaser plus target world momentum ``[p_x, p_y, L_z]`` at ``t0`` in the capture's
+        simulation (target from its numeric motion), about their common CoM.
+    momentum_before_capture : tuple of float
+        The same at ``tf`` of the capture's simulation.
+    momentum_after_capture : tuple of float
+        The stack's momentum just after capture, from the capture's simulated final state
+        (:meth:`CaptureAndDetumble.momentum_at_capture`): equal to the others when the capture
+        is impact-free.
+    momentum_end : tuple of float
+        The stack's momentum at ``tf2`` of the detumble's simulation.
+    momentum_drift : float
+        Largest ``|h - momentum_start|`` over the capture's simulation, the capture instant and
+        the detumble's simulation (mixed units).
+    momentum_relative_drift : float
+        ``momentum_drift / |momentum_start|``.
+    base_rotation : float
+        Base rotation during the detumble (simulated), rad.
+    max_base_rate, final_base_rate : float
+        Largest base rate during the detumble, and at its end (the stack keeps its momentum:
+        the base has no actuator), rad/s.
+    simulation_error : float
+        Largest state difference between the detumble's simulation and its collocation.
+    """
+
+    capture_time: float
+    end_time: float
+    duration: float
+    grasp_force_limit: float | None
+    grasp_torque_limit: float | None
+    max_grasp_force_solution: float
+    max_grasp_torque_solution: float
+    max_grasp_force_simulation: float
+    max_grasp_torque_simulation: float
+    final_joint_rates_solution: tuple[float, ...]
+    final_joint_rates_simulation: tuple[float, ...]
+    momentum_start: tuple[float, ...]
+    momentum_before_capture: tuple[float, ...]
+    momentum_after_capture: tuple[float, ...]
+    momentum_end: tuple[float, ...]
+    momentum_drift: float
+    momentum_relative_drift: float
+    base_rotation: float
+    max_base_rate: float
+    final_base_rate: float
+    simulation_error: float
+
+
+def detumble_report(
+    plan: CaptureAndDetumble, result, capture_simulation, detumble_simulation
+) -> DetumbleReport:
+    """Check a solved capture-then-detumble by simulation: wrench, rest, momentum, base.
+
+    Parameters
+    ----------
+    plan : CaptureAndDetumble
+    result : Result or Solution
+        What ``ff.solve(plan.problem(), ...)`` returned (or its ``solution``).
+    capture_simulation, detumble_simulation : Simulation
+        ``freefloat.verify.simulate(solution, phase=0)`` and ``(..., phase=1)``: passed in
+        because ``planning`` may not import ``verify``.
+
+    Returns
+    -------
+    DetumbleReport
+    """
+    solution = getattr(result, "solution", result)
+    if solution is None or len(getattr(solution, "phases", ())) < 2:
+        raise ProblemDefinitionError(
+            describe(
+                "detumble_report: result",
+                "a solved two-phase result of CaptureAndDetumble.problem()",
+                "no solution" if solution is None else "a one-phase solution",
+                "solve plan.problem() and pass its result.",
+            )
+        )
+    for name, sim in (("capture", capture_simulation), ("detumble", detumble_simulation)):
+        if sim is None or not getattr(sim, "success", False):
+            raise ProblemDefinitionError(
+                describe(
+                    f"detumble_report: {name}_simulation",
+                    "a successful Simulation of that phase",
+                    "none" if sim is None else getattr(sim, "message", "a failed one"),
+                    "pass freefloat.verify.simulate(result.solution, phase=k).",
+                )
+            )
+    n = plan.capture.n_joints
+    approach, detumble = solution.phase(0), solution.phase(1)
+    nodes = detumble.discretisation.node_state_points
+    f_sol, tau_sol = plan.grasp_wrench_along(
+        detumble.time[nodes], detumble.states[nodes], detumble.controls
+    )
+    t_sim, x_sim = np.asarray(detumble_simulation.time), np.asarray(detumble_simulation.states)
+    f_sim, tau_sim = plan.grasp_wrench_along(t_sim, x_sim, detumble.control(t_sim, admissible=True))
+    before = plan.system_momentum_along(capture_simulation.time, capture_simulation.states)
+    after = plan.momentum_at_capture(np.asarray(capture_simulation.states)[-1])
+    stack = plan.stack_momentum_along(x_sim)
+    start = before[0]
+    every = np.vstack([before, after[None, :], stack])
+    drift = float(np.max(np.linalg.norm(every - start, axis=1)))
+    scale = float(np.linalg.norm(start))
+    f = plan.stack.functions
+    m = t_sim.size
+    h = f.base_momentum.map(m)(
+        x_sim[:, 2 * n : 2 * n + 1].T, np.tile(plan.stack_momentum[:, None], (1, m))
+    )
+    omega = np.asarray(
+        f.base_angular_velocity_with_momentum.map(m)(x_sim[:, :n].T, x_sim[:, n : 2 * n].T, h)
+    ).ravel()
+    return DetumbleReport(
+        capture_time=float(approach.tf),
+        end_time=float(detumble.tf),
+        duration=float(detumble.tf - detumble.t0),
+        grasp_force_limit=None if plan.max_grasp_force is None else float(plan.max_grasp_force),
+        grasp_torque_limit=(
+            None if plan.max_grasp_torque is None else float(plan.max_grasp_torque)
+        ),
+        max_grasp_force_solution=float(np.max(np.linalg.norm(f_sol, axis=1))),
+        max_grasp_torque_solution=float(np.max(np.abs(tau_sol))),
+        max_grasp_force_simulation=float(np.max(np.linalg.norm(f_sim, axis=1))),
+        max_grasp_torque_simulation=float(np.max(np.abs(tau_sim))),
+        final_joint_rates_solution=tuple(float(v) for v in detumble.states[-1][n : 2 * n]),
+        final_joint_rates_simulation=tuple(float(v) for v in x_sim[-1, n : 2 * n]),
+        momentum_start=tuple(float(v) for v in start),
+        momentum_before_capture=tuple(float(v) for v in before[-1]),
+        momentum_after_capture=tuple(float(v) for v in after),
+        momentum_end=tuple(float(v) for v in stack[-1]),
+        momentum_drift=drift,
+        momentum_relative_drift=drift / scale if scale > 0 else drift,
+        base_rotation=float(abs(x_sim[-1, 2 * n] - x_sim[0, 2 * n])),
+        max_base_rate=float(np.max(np.abs(omega))),
+        final_base_rate=float(abs(omega[-1])),
+        simulation_error=float(detumble_simulation.max_error),
+    )
+
+
+__all__ = [
+    "TARGET_FRAME",
+    "CaptureAndDetumble",
+    "DetumbleReport",
+    "DetumbleWeights",
+    "detumble_report",
+]

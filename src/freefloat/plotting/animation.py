@@ -82,15 +82,72 @@ def animate(
         )
     phase = phase_of(result)
     robot = task.robot
-    motion = base_motion(result, task, points=(int(frames) - 1) * _OVERSAMPLE + 1)
+    later = _detumble_phase(result, task)
+    first = int(frames)
+    if later is not None:  # the frames shared in proportion to the phases' lengths
+        total = later.tf - phase.t0
+        first = min(max(2, round(frames * (phase.tf - phase.t0) / total)), frames - 1)
+    motion = base_motion(result, task, points=(first - 1) * _OVERSAMPLE + 1)
     pick = slice(None, None, _OVERSAMPLE)
     time = motion.time[pick]
+    q, attitude = motion.q[pick], motion.attitude[pick]
+    base_at = com_at = held = None
     target = None
     if isinstance(task, Capture):
         drift = np.outer(time - phase.t0, task.com_velocity)  # the chaser's CoM, world frame
         target = _TargetScene.build(task, time, drift)
-    scene = _Scene.build(robot, motion.q[pick], motion.attitude[pick], target=target)
-    span = phase.tf - phase.t0
+    end = phase.tf
+    if later is not None and target is not None:
+        plan = task.detumble
+        # The detumble phase: the stack (chaser and target as one body) under its momentum,
+        # drawn in the same inertial frame (the chaser's CoM before capture).
+        extra = np.linspace(later.t0, later.tf, frames - first + 1)[1:]
+        x = later.state(extra)
+        n, k = task.n_joints, robot.attitude_dim
+        before, after = (
+            np.outer(time - phase.t0, task.com_velocity),
+            np.outer(extra - phase.t0, task.com_velocity),
+        )
+        zero_base = np.asarray(
+            robot.functions.base_position.map(time.size)(q.T, attitude.T, np.zeros((2, time.size)))
+        ).T
+        base_at = np.vstack([zero_base, plan.base_positions_along(extra, x) - after])
+        stack_com = plan.stack_com0 + np.outer(extra - phase.t0, plan.stack_com_velocity)
+        com_at = np.vstack([np.zeros_like(before), stack_com - after])
+        held = np.concatenate([np.zeros(time.size, bool), np.ones(extra.size, bool)])
+        target = target.then(_TargetScene.held(plan, extra, x, after))
+        time = np.concatenate([time, extra])
+        q = np.vstack([q, x[:, :n]])
+        attitude = np.vstack([attitude, x[:, 2 * n : 2 * n + k]])
+        end = later.tf
+    shapes = None
+    bodies = tuple(getattr(task, "collision_bodies", ()) or ())
+    if bodies:
+        views = [(0, 1)] if robot.planar else [(0, 1), (0, 2)]
+        states = np.column_stack([motion.q[pick], motion.qd[pick], motion.attitude[pick]])
+        shapes = _collision_outlines(
+            robot,
+            bodies,
+            time,
+            q,
+            attitude,
+            base_at,
+            states,
+            np.asarray(getattr(task, "com_velocity", np.zeros(robot.position_dim)), dtype=float),
+            float(phase.t0),
+            views,
+        )
+    scene = _Scene.build(
+        robot,
+        q,
+        attitude,
+        target=target,
+        base_position=base_at,
+        com=com_at,
+        held=held,
+        shapes=shapes,
+    )
+    span = end - phase.t0
     seconds = float(np.clip(span, 3.0, 12.0)) if duration is None else float(duration)
     if not np.isfinite(seconds) or seconds <= 0:
         raise ProblemDefinitionError(
@@ -98,7 +155,7 @@ def animate(
         )
     # GIF delays are in units of 10 ms; browsers treat delays under 20 ms as 100 ms.
     delay = max(20, round(1000 * seconds / frames / 10) * 10)
-    frame = _render(scene, time, robot, phase.tf)
+    frame = _render(scene, time, robot, end)
     from PIL import Image
 
     # One palette for all frames, from a strip of frames spread over the motion (so that every
@@ -139,15 +196,23 @@ def animate(
 class _Scene:
     """World positions of everything drawn, per frame (arrays of shape (frames, points, dim))."""
 
-    def __init__(self, bodies, base_box, edges, ee, com, planar, base, target=None):
+    def __init__(
+        self, bodies, base_box, edges, ee, com, planar, base, target=None, held=None, shapes=None
+    ):
         self.bodies = bodies  # (F, B, d): body frame origins (joint positions)
         self.base = base  # index of the base body in ``bodies``
         self.base_box = base_box  # (F, C, d): corners of the base square / cube
         self.edges = edges  # list of (start, end) point arrays (F, d)
         self.ee = ee  # (F, E, d): end-effector positions
-        self.com = com  # (d,): system centre of mass (the origin)
+        self.com = com  # (F, d): system centre of mass (the origin; the stack's once held)
         self.planar = planar
         self.target: _TargetScene | None = target  # a capture's target, or None
+        # (F,) bool: the frames of a detumble phase, the target held by the end effector
+        self.held = np.zeros(bodies.shape[0], bool) if held is None else held
+        # collision bodies drawn as outlines: (name, {view: (F, P, 2) outline per frame})
+        self.shapes: list[tuple[str, dict[tuple[int, int], np.ndarray]]] = (
+            [] if shapes is None else shapes
+        )
 
     @classmethod
     def build(
@@ -157,11 +222,18 @@ class _Scene:
         attitude: np.ndarray,
         *,
         target: _TargetScene | None = None,
+        base_position: np.ndarray | None = None,
+        com: np.ndarray | None = None,
+        held: np.ndarray | None = None,
+        shapes: list[tuple[str, dict[tuple[int, int], np.ndarray]]] | None = None,
     ) -> _Scene:
         tree, f = robot.tree, robot.functions
         count, d = q.shape[0], robot.position_dim
         qT, attT = q.T, attitude.T
-        base_pos = np.asarray(f.base_position.map(count)(qT, attT, np.zeros((d, count)))).T
+        if base_position is None:
+            base_pos = np.asarray(f.base_position.map(count)(qT, attT, np.zeros((d, count)))).T
+        else:
+            base_pos = np.asarray(base_position, dtype=float)
 
         def where(frame: str) -> np.ndarray:
             fun = f.frame_position(frame).map(count)
@@ -185,11 +257,12 @@ class _Scene:
             axis=1,
         )
         box = _base_box(robot, attitude, base_pos)
-        return cls(bodies, box, edges, ee, np.zeros(d), robot.planar, tree.base, target)
+        centre = np.zeros((count, d)) if com is None else np.asarray(com, dtype=float)
+        return cls(bodies, box, edges, ee, centre, robot.planar, tree.base, target, held, shapes)
 
     def limits(self, axes: tuple[int, int]) -> tuple[tuple[float, float], tuple[float, float]]:
         """Square limits (same span on both axes) that hold every frame, with a margin."""
-        points = [self.bodies, self.base_box, self.ee]
+        points = [self.bodies, self.base_box, self.ee, self.com[:, None]]
         if self.target is not None:
             target = self.target
             points += [target.box, target.grapple[:, None], target.axis]
@@ -197,6 +270,10 @@ class _Scene:
                 reach = target.keep_out * np.eye(target.centre.shape[1])
                 points += [target.centre[:, None] + reach, target.centre[:, None] - reach]
         cloud = np.concatenate([p.reshape(-1, p.shape[-1]) for p in points])[:, list(axes)]
+        outlines = [views[axes].reshape(-1, 2) for _, views in self.shapes if axes in views]
+        if outlines:
+            drawn = np.concatenate(outlines)
+            cloud = np.concatenate([cloud, drawn[np.all(np.isfinite(drawn), axis=1)]])
         lo, hi = cloud.min(axis=0), cloud.max(axis=0)
         centre, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) * 1.12 + 1e-3
         return (
@@ -284,6 +361,200 @@ class _TargetScene:
         keep_out = None if task.keep_out is None else float(task.keep_out)
         return cls(centre[:, None, :] + world, centre, grapple, axis, keep_out)
 
+    @staticmethod
+    def _corners(task: Any) -> np.ndarray:
+        """The target box's corners in its body frame (planar: 5 points of the rectangle)."""
+        half, axes = _target_box(task.target)
+        inplane = np.argsort(np.abs(axes[2]))[:2]
+        u, v = axes[:, inplane[0]] * half[inplane[0]], axes[:, inplane[1]] * half[inplane[1]]
+        signs = [(-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1)]
+        return np.array([a * u + b * v for a, b in signs])
+
+    @classmethod
+    def held(cls, plan: Any, time: np.ndarray, states: np.ndarray, com: np.ndarray) -> _TargetScene:
+        """The target held by the end effector along detumble ``states`` (planar), less the
+        drift ``com`` (F, 2) of the drawing frame."""
+        task = plan.capture
+        centre, angle, grapple = plan.target_pose_along(time, states)
+        c, s = np.cos(angle), np.sin(angle)
+        rotation = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], axis=1)
+        corners = cls._corners(task)[:, :2]
+        centre, grapple = centre - com, grapple - com
+        world = np.einsum("kij,cj->kci", rotation, corners)
+        half, _ = _target_box(task.target)
+        length = 0.6 * float(np.max(half))
+        direction = np.einsum("kij,j->ki", rotation, np.asarray(task.target.grasp_axis)[:2])
+        axis = np.stack([grapple - length * direction, grapple + 0.5 * length * direction], 1)
+        keep_out = None if task.keep_out is None else float(task.keep_out)
+        return cls(centre[:, None, :] + world, centre, grapple, axis, keep_out)
+
+    def then(self, other: _TargetScene) -> _TargetScene:
+        """These frames followed by ``other``'s."""
+        return _TargetScene(
+            np.concatenate([self.box, other.box]),
+            np.concatenate([self.centre, other.centre]),
+            np.concatenate([self.grapple, other.grapple]),
+            np.concatenate([self.axis, other.axis]),
+            self.keep_out,
+        )
+
+
+COLLISION_GID = "collision_body"
+"""``gid`` prefix of the outlines of a task's collision bodies in the animation:
+``collision_body_<name>`` (the shapes its collision path constraints keep apart)."""
+
+_CIRCLE = np.linspace(0.0, 2.0 * np.pi, 49)
+_HALF = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 17)
+
+
+def _collision_outlines(
+    robot: Any,
+    bodies: tuple,
+    time: np.ndarray,
+    q: np.ndarray,
+    attitude: np.ndarray,
+    base_position: np.ndarray | None,
+    states: np.ndarray,
+    com_velocity: np.ndarray,
+    t0: float,
+    views: list[tuple[int, int]],
+) -> list[tuple[str, dict[tuple[int, int], np.ndarray]]]:
+    """Each collision body's outline per frame and view, in the drawing frame (the chaser's CoM).
+
+    Bodies on robot frames follow the drawn robot (its base at ``base_position``, default the
+    chaser's CoM at the origin); world bodies are placed by their ``motion(t, x)`` at the first
+    ``len(states)`` frames (the capture phase, whose path constraints they belong to) and left
+    out after (the detumble: the target is then held), less the CoM drift ``(t - t0) p / M``.
+    """
+    import casadi as ca
+
+    from freefloat.models.collision import posed
+
+    count, d = q.shape[0], robot.position_dim
+    f = robot.functions
+    if base_position is None:
+        base_position = np.asarray(
+            f.base_position.map(count)(q.T, attitude.T, np.zeros((d, count)))
+        ).T
+    n = robot.n_joints
+    qs, bs = ca.SX.sym("q", n), ca.SX.sym("base", d)
+    atts = ca.SX.sym("attitude", robot.attitude_dim)
+    before = states.shape[0]
+    ts, xs = ca.SX.sym("t"), ca.SX.sym("x", states.shape[1])
+    out = []
+    for body in bodies:
+        rotations = np.full((count, 3, 3), np.nan)
+        positions = np.full((count, 3), np.nan)
+        if body.frame is not None:
+            unit = atts if robot.planar else atts / ca.norm_2(atts)
+            rot, pos = robot.expressions.frame_pose(qs, body.frame, bs, unit)
+            pose = ca.Function("pose", [qs, bs, atts], [ca.vec(rot), ca.vec(pos)]).map(count)
+            r, pp = pose(q.T, base_position.T, attitude.T)
+            rotations[:] = np.asarray(r).T.reshape(count, 3, 3).transpose(0, 2, 1)
+            positions[:] = np.asarray(pp).T
+        else:
+            if body.motion is not None:
+                value = body.motion(ts, xs)
+                rot, pos = value if isinstance(value, tuple) else (ca.DM.eye(3), value)
+            else:
+                rot, pos = ca.DM.eye(3), ca.DM.zeros(3, 1)
+            pose = ca.Function(
+                "pose", [ts, xs], [ca.vec(ca.SX(rot)), ca.reshape(ca.SX(pos), 3, 1)]
+            ).map(before)
+            r, pp = pose(time[:before][None, :], states.T)
+            rotations[:before] = np.asarray(r).T.reshape(before, 3, 3).transpose(0, 2, 1)
+            drift = np.zeros((before, 3))
+            drift[:, :d] = np.outer(time[:before] - t0, com_velocity[:d])
+            positions[:before] = np.asarray(pp).T - drift
+        views_out: dict[tuple[int, int], list[np.ndarray]] = {view: [] for view in views}
+        for k in range(count):
+            core = None
+            if np.all(np.isfinite(positions[k])):
+                core = posed(body.shape, rotations[k], positions[k])
+            for view in views:
+                views_out[view].append(_outline(core, view))
+        out.append((body.name, {view: np.stack(rows) for view, rows in views_out.items()}))
+    return out
+
+
+def _outline(core: Any, view: tuple[int, int]) -> np.ndarray:
+    """The outline (P, 2) of a posed collision shape projected on ``view``; NaN when absent.
+
+    A sphere: its circle; a capsule: the stadium about its projected segment; a box: the
+    convex hull of its projected corners (at most 8 of the points, padded by repetition).
+    """
+    size = max(_CIRCLE.size, 2 * _HALF.size + 1)
+    shape = np.full((size, 2), np.nan)
+    if core is None:
+        return shape
+    v = list(view)
+    if core.kind == "point":
+        ring = core.points[0][v] + core.radius * np.column_stack([np.cos(_CIRCLE), np.sin(_CIRCLE)])
+        shape[: ring.shape[0]] = ring
+    elif core.kind == "segment":
+        a, b = core.points[0][v], core.points[1][v]
+        span = b - a
+        length = float(np.linalg.norm(span))
+        if length < 1e-12:
+            ring = a + core.radius * np.column_stack([np.cos(_CIRCLE), np.sin(_CIRCLE)])
+            shape[: ring.shape[0]] = ring
+        else:
+            heading = np.arctan2(span[1], span[0])
+            ends = [
+                b
+                + core.radius * np.column_stack([np.cos(heading + _HALF), np.sin(heading + _HALF)])
+            ]
+            ends.append(
+                a
+                + core.radius
+                * np.column_stack(
+                    [np.cos(heading + np.pi + _HALF), np.sin(heading + np.pi + _HALF)]
+                )
+            )
+            ring = np.vstack([ends[0], ends[1], ends[0][:1]])
+            shape[: ring.shape[0]] = ring
+    else:
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        corners = (core.points[0] + (core.rotation @ (signs * core.half).T).T)[:, v]
+        hull = _hull(corners)
+        ring = np.vstack([hull, hull[:1]])
+        shape[: ring.shape[0]] = ring
+        shape[ring.shape[0] :] = ring[-1]
+    return shape
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    unique = sorted({(round(float(x), 12), round(float(y), 12)) for x, y in points})
+    if len(unique) < 3:
+        return np.array(unique, dtype=float)
+
+    def turn(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for p in unique:
+        while len(lower) >= 2 and turn(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list = []
+    for p in reversed(unique):
+        while len(upper) >= 2 and turn(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
+
+
+def _detumble_phase(result: Any, task: Any) -> Any:
+    """The detumble phase of a capture-then-detumble result (``task.detumble``), or None."""
+    if getattr(task, "detumble", None) is None or not task.robot.planar:
+        return None
+    solution = getattr(result, "solution", result)
+    phases = getattr(solution, "phases", None)
+    if phases is None or len(phases) < 2:
+        return None
+    return solution.phase(1)
+
 
 def _target_box(target: Any) -> tuple[np.ndarray, np.ndarray]:
     """Half-sizes (3,) and axes (3, 3; columns, body frame) of the box drawn for a target.
@@ -366,6 +637,8 @@ def _render(scene: _Scene, time: np.ndarray, robot: Any, tf: float) -> Callable[
         rgba = Image.frombuffer("RGBA", size, pixels, "raw", "RGBA", 0, 1)
         image = rgba.convert("RGB")  # a copy: the canvas's buffer is drawn over next frame
         stamp = f"t = {time[k]:.2f} s / {tf:.2f} s"
+        if scene.held.any():
+            stamp += "  detumble" if scene.held[k] else "  capture"
         ImageDraw.Draw(image).text((0.02 * size[0], 0.015 * size[1]), stamp, fill=0, font=font)
         return image
 
@@ -390,7 +663,9 @@ class _ViewArtists:
     def __init__(self, ax: Any, scene: _Scene, view: tuple[int, int]) -> None:
         self.ax, self.scene, self.view = ax, scene, list(view)
         v = self.view
-        (self.com,) = ax.plot(*scene.com[v], marker="+", color="k", ms=10, mew=1.2, animated=True)
+        (self.com,) = ax.plot(
+            *scene.com[0][v], marker="+", color="k", ms=10, mew=1.2, animated=True
+        )
         for e in range(scene.ee.shape[1]):
             path = scene.ee[:, e][:, v]
             ax.plot(path[:, 0], path[:, 1], color=color(1), lw=0.8, alpha=0.35)
@@ -408,23 +683,44 @@ class _ViewArtists:
         (self.joints,) = ax.plot([], [], "o", color="k", ms=4.5, mfc="white", mew=1.2, **moving)
         (self.ee,) = ax.plot([], [], "o", color=color(3), ms=6, **moving)
         self.target = _TargetArtists(ax, scene) if scene.target is not None else None
+        self.shapes = []
+        for name, outlines in scene.shapes:
+            if view in outlines:
+                (line,) = ax.plot(
+                    [],
+                    [],
+                    color="#6a3d9a",
+                    lw=0.9,
+                    alpha=0.8,
+                    gid=f"{COLLISION_GID}_{name}",
+                    **{"animated": True},
+                )
+                self.shapes.append((line, outlines[view]))
         # Legend proxies: the animated artists are not drawn with the static background.
         ax.plot([], [], marker="+", color="k", ms=10, mew=1.2, ls="none", label="system CoM")
         ax.plot([], [], "o", color=color(3), ms=6, label="end effector")
         ax.plot([], [], color=color(1), lw=1.2, label="end-effector path")
         if self.target is not None:
             self.target.legend(ax)
+        if self.shapes:
+            ax.plot([], [], color="#6a3d9a", lw=0.9, label="collision bodies")
         ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
         # Drawn in this order: the target behind the robot.
         self.moving = [] if self.target is None else list(self.target.moving)
         if self.base_fill is not None:
             self.moving.append(self.base_fill)
-        self.moving += [self.base, self.trace, self.links, self.joints, self.ee, self.com]
+        self.moving += [self.base, self.trace, self.links, self.joints, self.ee]
+        # The collision bodies as thin outlines over the robot (a bus box inside the drawn base)
+        self.moving += [line for line, _ in self.shapes]
+        self.moving.append(self.com)
 
     def update(self, k: int) -> None:
         s, v = self.scene, self.view
+        self.com.set_data([s.com[k][v[0]]], [s.com[k][v[1]]])
+        for line, outline in self.shapes:
+            line.set_data(outline[k][:, 0], outline[k][:, 1])
         if self.target is not None:
-            self.target.update(k, v)
+            self.target.update(k, v, held=bool(s.held[k]))
         box = s.base_box[k][:, v]
         if s.planar:
             self.base.set_data(box[:, 0], box[:, 1])
@@ -506,7 +802,7 @@ class _TargetArtists:
             [], [], "o-", color=color(2), ms=5, mfc="white", mew=1.4, label="grapple, grasp axis"
         )
 
-    def update(self, k: int, v: list[int]) -> None:
+    def update(self, k: int, v: list[int], *, held: bool = False) -> None:
         t = self.target
         box = t.box[k][:, v]
         if self.planar:
@@ -520,9 +816,11 @@ class _TargetArtists:
                 ys += [box[a, 1], box[b, 1], np.nan]
             self.outline.set_data(xs, ys)
         centre, grapple = t.centre[k][v], t.grapple[k][v]
-        if t.keep_out is not None:
+        if t.keep_out is not None and not held:  # no keep-out once the target is held
             ring = centre + t.keep_out * self.circle
             self.keep_out.set_data(ring[:, 0], ring[:, 1])
+        elif t.keep_out is not None:
+            self.keep_out.set_data([], [])
         self.arm.set_data([centre[0], grapple[0]], [centre[1], grapple[1]])
         self.com.set_data([centre[0]], [centre[1]])
         ends = t.axis[k][:, v]

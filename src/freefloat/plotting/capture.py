@@ -17,12 +17,17 @@ the end effector is :meth:`Capture.end_effector_at` of each simulated state: wha
   drift ``|h(t) - h|`` from the task's momentum (log scale): conservation.
 * :func:`plot_capture_clearance`: for a task with ``keep_out``, each kept-out frame's distance
   to the target's CoM less the keep-out radius (m): positive is clear.
+* :func:`plot_detumble_grasp_wrench`: for a capture with a detumble phase
+  (:class:`~freefloat.planning.CaptureAndDetumble`), the force and torque the end effector
+  applies to the held target over the detumble, at the nodes and along its simulation, with the
+  limits.
 * :func:`capture_evidence`: the arrays the figures draw, computed once (:class:`CaptureEvidence`);
   :func:`capture_figures` writes them all under :data:`CAPTURE_FIGURE_FILES`.
 
 The lines drawn carry a ``gid`` (``capture_distance``, ``capture_speed``,
-``capture_momentum_<component>``, ``capture_momentum_drift``, ``capture_clearance_<frame>``) so
-that a test can read back what was plotted.
+``capture_momentum_<component>``, ``capture_momentum_drift``, ``capture_clearance_<frame>``,
+``grasp_force_simulation``, ``grasp_force_nodes``, ``grasp_torque_simulation``,
+``grasp_torque_nodes``) so that a test can read back what was plotted.
 """
 
 from __future__ import annotations
@@ -48,6 +53,11 @@ CAPTURE_FIGURE_FILES: dict[str, str] = {
 }
 """The figures :func:`capture_figures` writes: key -> file name (``capture_clearance`` only for a
 task with ``keep_out``). Stable: the report's captions and the docs use them."""
+
+DETUMBLE_FIGURE_FILES: dict[str, str] = {"detumble_grasp_wrench": "detumble_grasp_wrench.png"}
+"""The figures :func:`capture_figures` adds after those of :data:`CAPTURE_FIGURE_FILES` for a
+capture with a detumble phase (``task.detumble``) and a simulation of both phases (the run's,
+:class:`freefloat.io.run.CaptureSimulation`)."""
 
 _SUPERSCRIPT = str.maketrans(
     "-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
@@ -424,6 +434,144 @@ def plot_capture_clearance(
     return save_png(fig, path)
 
 
+@dataclass(frozen=True)
+class WrenchEvidence:
+    """The grasp wrench over a detumble phase (world axes, SI units).
+
+    Attributes
+    ----------
+    node_time, node_force, node_torque : ndarray (k,)
+        At the collocation nodes (the constrained points), from the collocated states and
+        torques: time (s), ``|F|`` (N), torque about the target's CoM (N m).
+    time, force, torque : ndarray (m,)
+        Along the independent simulation of the detumble phase, under its interpolated torques.
+    force_limit, torque_limit : float or None
+        The task's limits.
+    """
+
+    node_time: np.ndarray
+    node_force: np.ndarray
+    node_torque: np.ndarray
+    time: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+    force_limit: float | None
+    torque_limit: float | None
+
+
+def wrench_evidence(plan: Any, phase: Any, simulation: Any) -> WrenchEvidence:
+    """The grasp wrench of a solved detumble phase at its nodes and along its simulation.
+
+    Parameters
+    ----------
+    plan : CaptureAndDetumble
+    phase : PhaseSolution
+        The detumble phase of the solution (``result.solution.phase(1)``).
+    simulation : Simulation
+        Its successful simulation (``freefloat.verify.simulate(result.solution, phase=1)``).
+    """
+    if simulation is None or not getattr(simulation, "success", False):
+        raise ProblemDefinitionError(
+            describe(
+                "detumble figures: simulation",
+                "a successful Simulation of the detumble phase",
+                "none" if simulation is None else getattr(simulation, "message", "a failed one"),
+                "pass freefloat.verify.simulate(result.solution, phase=1).",
+            )
+        )
+    nodes = phase.discretisation.node_state_points
+    node_time = np.asarray(phase.time)[nodes]
+    f_nodes, tau_nodes = plan.grasp_wrench_along(node_time, phase.states[nodes], phase.controls)
+    time = np.asarray(simulation.time, dtype=float)
+    f_sim, tau_sim = plan.grasp_wrench_along(time, simulation.states, phase.control(time))
+    return WrenchEvidence(
+        node_time=node_time,
+        node_force=np.linalg.norm(f_nodes, axis=1),
+        node_torque=tau_nodes,
+        time=time,
+        force=np.linalg.norm(f_sim, axis=1),
+        torque=tau_sim,
+        force_limit=None if plan.max_grasp_force is None else float(plan.max_grasp_force),
+        torque_limit=None if plan.max_grasp_torque is None else float(plan.max_grasp_torque),
+    )
+
+
+def plot_detumble_grasp_wrench(
+    plan: Any,
+    phase: Any,
+    simulation: Any,
+    path: str | os.PathLike,
+    *,
+    evidence: WrenchEvidence | None = None,
+) -> Path:
+    """The force and torque the end effector applies to the held target over the detumble.
+
+    Top: ``|F|`` (N); bottom: the torque about the target's CoM (N m); each along the
+    independent simulation (line) and at the collocation nodes (markers), the limits dotted.
+
+    Parameters
+    ----------
+    plan : CaptureAndDetumble
+    phase : PhaseSolution
+        The detumble phase of the solution.
+    simulation : Simulation
+        Its simulation.
+    path : path-like
+        PNG file to write.
+    evidence : WrenchEvidence, optional
+        Computed by :func:`wrench_evidence`; default computed here.
+
+    Returns
+    -------
+    Path
+    """
+    ev = evidence if evidence is not None else wrench_evidence(plan, phase, simulation)
+    fig, (top, bottom) = new_figure(rows=2)
+    rows = (
+        (top, ev.force, ev.node_force, ev.force_limit, "force", "|F| (N)", "N"),
+        (bottom, ev.torque, ev.node_torque, ev.torque_limit, "torque", "torque (N m)", "N m"),
+    )
+    for row, (ax, along, nodes, limit, what, label, unit) in enumerate(rows):
+        ax.plot(
+            ev.time,
+            along,
+            color=color(0),
+            lw=1.6,
+            label="simulation" if row == 0 else None,
+            gid=f"grasp_{what}_simulation",
+        )
+        ax.plot(
+            ev.node_time,
+            nodes,
+            "o",
+            color=color(3),
+            ms=3.5,
+            label="collocation nodes" if row == 0 else None,
+            gid=f"grasp_{what}_nodes",
+        )
+        reach = float(np.max(np.abs(along)))
+        if limit is not None:
+            ax.axhline(limit, color="k", linestyle=":", lw=1.0, label=f"limit {limit:g} {unit}")
+            if what == "torque":
+                ax.axhline(-limit, color="k", linestyle=":", lw=1.0)
+            reach = max(reach, limit)
+        # From zero (the force) or symmetric (the torque): a bound held along the phase shows
+        # as a flat line at the limit, not as rounding noise blown up to fill the axes.
+        reach = 1.15 * reach if reach > 0 else 1.0
+        ax.set_ylim(0.0 if what == "force" else -reach, reach)
+        ax.set_ylabel(label)
+    bottom.set_xlabel("time t (s)")
+    peak_f, peak_t = float(np.max(ev.force)), float(np.max(np.abs(ev.torque)))
+    top.set_title(
+        "Grasp wrench on the held target over the detumble phase, world axes\n"
+        f"peak |F| {peak_f:.4g} N, peak |torque| {peak_t:.4g} N m along the independent "
+        "simulation (DOP853)",
+        fontsize=10,
+    )
+    arrange(fig, [top, bottom])
+    return save_png(fig, path)
+
+
 def capture_figures(
     task: Capture,
     simulation: Any,
@@ -431,31 +579,34 @@ def capture_figures(
     *,
     names: Sequence[str] | None = None,
 ) -> dict[str, Path]:
-    """Write the capture figures into ``directory`` under :data:`CAPTURE_FIGURE_FILES`.
+    """Write the capture figures into ``directory`` under :data:`CAPTURE_FIGURE_FILES`, and
+    for a capture with a detumble phase those of :data:`DETUMBLE_FIGURE_FILES`.
 
     Parameters
     ----------
     task : Capture
     simulation : Simulation
-        The result's successful simulation.
+        The result's successful simulation; a run's :class:`freefloat.io.run.CaptureSimulation`
+        (``run.simulation``) also carries the detumble phase's simulation and solution.
     directory : path-like
         Created if missing.
     names : sequence of str, optional
         Which figures; default all of them (``capture_clearance`` only when the task has
-        ``keep_out``).
+        ``keep_out``, ``detumble_grasp_wrench`` only with a detumble phase and its simulation).
 
     Returns
     -------
     dict of str to Path
-        In the order of :data:`CAPTURE_FIGURE_FILES`.
+        In the order of :data:`CAPTURE_FIGURE_FILES`, then :data:`DETUMBLE_FIGURE_FILES`.
     """
-    chosen = list(CAPTURE_FIGURE_FILES) if names is None else list(names)
-    unknown = [name for name in chosen if name not in CAPTURE_FIGURE_FILES]
+    every = {**CAPTURE_FIGURE_FILES, **DETUMBLE_FIGURE_FILES}
+    chosen = list(every) if names is None else list(names)
+    unknown = [name for name in chosen if name not in every]
     if unknown or isinstance(names, str):
         raise ProblemDefinitionError(
             describe(
                 "capture_figures: names",
-                f"a list of some of {list(CAPTURE_FIGURE_FILES)}",
+                f"a list of some of {list(every)}",
                 names,
                 'e.g. names=["capture_distance"].',
             )
@@ -463,6 +614,24 @@ def capture_figures(
     evidence = capture_evidence(task, simulation)
     if evidence.clearance is None and names is None:
         chosen.remove("capture_clearance")
+    # A capture with a detumble phase: the run's simulation (io.run.CaptureSimulation) also
+    # holds the detumble phase's simulation and solution.
+    plan = getattr(task, "detumble", None)
+    second = getattr(simulation, "detumble", None)
+    second_phase = getattr(simulation, "detumble_solution", None)
+    has_detumble = plan is not None and second is not None and second_phase is not None
+    if not has_detumble and "detumble_grasp_wrench" in chosen:
+        if names is not None:
+            raise ProblemDefinitionError(
+                describe(
+                    "capture_figures: names",
+                    "detumble_grasp_wrench only for a capture with a detumble phase and the "
+                    "run's simulation of both phases",
+                    names,
+                    "leave detumble_grasp_wrench out, or pass run.simulation of such a run.",
+                )
+            )
+        chosen.remove("detumble_grasp_wrench")
     folder = Path(directory)
     folder.mkdir(parents=True, exist_ok=True)
     draw = {
@@ -471,11 +640,16 @@ def capture_figures(
         "capture_momentum": plot_capture_momentum,
         "capture_clearance": plot_capture_clearance,
     }
-    return {
-        key: draw[key](task, simulation, folder / CAPTURE_FIGURE_FILES[key], evidence=evidence)
-        for key in CAPTURE_FIGURE_FILES
-        if key in chosen
-    }
+    written = {}
+    for key in every:
+        if key not in chosen:
+            continue
+        target = folder / every[key]
+        if key == "detumble_grasp_wrench":
+            written[key] = plot_detumble_grasp_wrench(plan, second_phase, second, target)
+        else:
+            written[key] = draw[key](task, simulation, target, evidence=evidence)
+    return written
 
 
 # -- helpers -------------------------------------------------------------------------------------
@@ -502,12 +676,16 @@ def _sci(value: float) -> str:
 
 __all__ = [
     "CAPTURE_FIGURE_FILES",
+    "DETUMBLE_FIGURE_FILES",
     "CaptureEvidence",
+    "WrenchEvidence",
     "capture_evidence",
     "capture_figures",
     "plot_capture_clearance",
     "plot_capture_distance",
     "plot_capture_momentum",
     "plot_capture_speed",
+    "plot_detumble_grasp_wrench",
     "world_momentum",
+    "wrench_evidence",
 ]
