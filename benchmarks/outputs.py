@@ -6,9 +6,11 @@ about 0.1 s), in three variants:
 
 * ``no-figures``: ``--no-figures``: config, data files, manifest and report, no PNG, no GIF;
 * ``no-animation``: ``--no-animation``: the seven PNG figures too;
-* ``full``: the default, figures and ``animation.gif`` (drawn by a forked child process that
-  starts before the data files are written, where the platform allows; code before that
-  change draws them in the one process);
+* ``full``: the default, figures and ``animation.gif``, drawn by a forked child process where
+  the platform allows: the current code forks it at the start of ``freefloat solve``, before
+  the solve, so that it imports matplotlib while the parent solves
+  (``freefloat.outputs.FigureHelper``); earlier code forked it after the solve, before the data
+  files were written, and code before that drew in the one process;
 * ``full-serial``: the same with ``FREEFLOAT_FIGURE_HELPER=off``: everything in the one process;
 * ``full-helper``: the same with ``FREEFLOAT_FIGURE_HELPER=on``: the drawing split in two
   processes side by side (half of it in a further child);
@@ -24,6 +26,9 @@ of the GIF; the ratios are of medians within this run.
 ``--before SRC``: each variant also runs with the freefloat package of ``SRC`` (a copy of an
 earlier ``src/``, put first on ``PYTHONPATH``), alternated with the current code within each
 repeat: before and after measured in one run on one machine.
+
+``--after SRC``: time that copy as ``after`` instead of this checkout's ``src/`` (a copy holds
+still while others edit the checkout during the run).
 
 Run: ``.venv/bin/python benchmarks/outputs.py [--repeats 7] [--before /path/to/old/src]``;
 writes ``benchmarks/results/outputs.md`` and ``.json`` (atomically).
@@ -194,7 +199,12 @@ def markdown(report: dict[str, Any]) -> str:
         *(
             [
                 f"Codes: `before` = the freefloat package of `{report['before']}` (a copy of "
-                "`src/` taken before the change measured), `after` = this checkout's `src/`.",
+                "`src/` taken before the change measured), `after` = "
+                + (
+                    f"that of `{report['after']}` (a copy of `src/` with the change)."
+                    if report.get("after")
+                    else "this checkout's `src/`."
+                ),
                 "",
             ]
             if report["before"]
@@ -203,8 +213,10 @@ def markdown(report: dict[str, Any]) -> str:
         "Variants: `start-up` = `freefloat --version`; `no-figures` = `freefloat solve CONFIG "
         "--out DIR --force --quiet --no-figures` (data files and report); `no-animation` = the "
         "same with `--no-animation` instead (the PNG figures too); `full` = neither flag, "
-        "the default (figures and `animation.gif`; the current code draws them in a forked "
-        "child process started before the data files are written, earlier code in the one "
+        "the default (figures and `animation.gif`; the current code draws them in a child "
+        "process forked at the start of `freefloat solve`, before the solve, which imports "
+        "matplotlib while the parent solves; earlier code forked it after the solve, before the "
+        "data files, and code before that drew in the one "
         "process); `full-serial` = `full` with `FREEFLOAT_FIGURE_HELPER=off` (all in the one "
         "process); `full-helper` = `full` with `FREEFLOAT_FIGURE_HELPER=on` (the drawing split "
         "in two processes side by side). "
@@ -270,6 +282,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--before", help="a copy of an earlier src/ to time in the same run, alternated"
     )
+    parser.add_argument(
+        "--after",
+        default=str(ROOT / "src"),
+        help="the src/ timed as `after` (default: this checkout's; a copy holds still while "
+        "others edit the checkout)",
+    )
     parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     parser.add_argument("--timeout", type=float, default=300.0, help="seconds per process")
     parser.add_argument("--output", default=str(RESULTS / "outputs"))
@@ -277,9 +295,10 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
     import PIL
 
-    codes = {"current": ROOT / "src"}
+    after = Path(args.after).resolve()
+    codes = {"current": after}
     if args.before:
-        codes = {"before": Path(args.before).resolve(), "after": ROOT / "src"}
+        codes = {"before": Path(args.before).resolve(), "after": after}
     given = sys.argv[1:] if argv is None else argv
     config = Path(args.config).resolve()
     report: dict[str, Any] = {
@@ -293,6 +312,7 @@ def main(argv: list[str] | None = None) -> int:
         "config": str(config.relative_to(ROOT)) if config.is_relative_to(ROOT) else str(config),
         "repeats": args.repeats,
         "before": args.before,
+        "after": None if after == (ROOT / "src").resolve() else args.after,
         "load_before": list(os.getloadavg()),
         "runs": [],
     }

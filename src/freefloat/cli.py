@@ -245,21 +245,26 @@ def _solve(args) -> int:
     from freefloat.io.config import load_config
     from freefloat.io.run import run_config
     from freefloat.io.rundir import check_target
-    from freefloat.outputs import write_results
+    from freefloat.outputs import figure_helper, write_results
 
     config = load_config(args.config).with_method(args.method, args.tol)
     out = check_target(  # refused before solving
         _output_dir(args, config), force=args.force, what=_output_what(args, config)
     )
-    run = run_config(config, label=args.method, callback=_progress(args.quiet))
     figures = config.output["figures"] and not args.no_figures
-    write_results(
-        out,
-        run,
-        force=args.force,
-        figures=figures,
-        animation=figures and config.output["animation"] and not args.no_animation,
-    )
+    # The figures' child process is forked here: after the imports, which it inherits instead
+    # of repeating them, and before the solve starts anything; it imports matplotlib while
+    # this process solves (see freefloat.outputs.FigureHelper).
+    with figure_helper(figures) as helper:
+        run = run_config(config, label=args.method, callback=_progress(args.quiet))
+        write_results(
+            out,
+            run,
+            force=args.force,
+            figures=figures,
+            animation=figures and config.output["animation"] and not args.no_animation,
+            helper=helper,
+        )
     print(run.result.summary())
     if run.simulation is not None:
         print(f"simulation      max state error {run.simulation.max_error:.3g}")

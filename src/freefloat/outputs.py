@@ -5,11 +5,18 @@ This room sits above ``plotting`` and ``io``: the data files and the HTML report
 The command line and sweeps call :func:`write_results`, which writes the whole directory beside
 its place and swaps it in (:mod:`freefloat.io.rundir`: one run per directory); :func:`write_run`
 writes into a directory being assembled (``freefloat compare`` puts several runs in one).
+
+The figures and the GIF are drawn by a child process where the platform allows (see
+:func:`draw_aside`): :class:`FigureHelper`, forked by ``freefloat solve`` before it solves, or a
+child forked by :func:`write_run` itself. A child is only a helper: whatever goes wrong in it,
+the figures are drawn here instead.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import fcntl
 import gc
 import json
 import os
@@ -19,7 +26,8 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Mapping
+import types
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -43,6 +51,7 @@ def write_results(
     comparison: Mapping[str, Run] | None = None,
     table: list[dict[str, Any]] | None = None,
     what: str = "--out",
+    helper: FigureHelper | None = None,
 ) -> dict[str, Path]:
     """Write the results directory of ``run`` as a whole; return the files written, by name.
 
@@ -66,6 +75,9 @@ def write_results(
         The comparison table, shown in the report.
     what : str
         How error messages name the directory.
+    helper : FigureHelper, optional
+        A child process started before the solve, to draw the figures and the GIF (see
+        :func:`write_run`).
     """
     with results_directory(directory, force=force, what=what) as staging:
         files = write_run(
@@ -75,6 +87,7 @@ def write_results(
             animation=animation,
             comparison=comparison,
             table=table,
+            helper=helper,
         )
     final = Path(directory).resolve()
     return {name: final / path.relative_to(staging) for name, path in files.items()}
@@ -88,29 +101,38 @@ def write_run(
     animation: bool = True,
     comparison: Mapping[str, Run] | None = None,
     table: list[dict[str, Any]] | None = None,
+    helper: FigureHelper | None = None,
 ) -> dict[str, Path]:
     """Write the config, data files, figures and report of ``run`` into the directory ``path``.
 
     ``config.toml`` is the text the run's config was parsed from (not the file as it is now on
     disk, which may have changed since).
+
+    The figures and the GIF are drawn by ``helper`` when it is given and can take the run (see
+    :meth:`FigureHelper.hand`), else by a child forked here (see :func:`draw_aside`), while
+    this process writes the data files; in this process where neither works. Either way
+    ``helper`` has ended when this returns or raises: no child writes into ``path`` after.
     """
     path.mkdir(parents=True, exist_ok=True)
     draw = figures and run.result.solution is not None
-    # The figures and the GIF are drawn by a child process from here on (see draw_aside), while
-    # this one writes the data files; here where it cannot fork.
-    job = _Aside(
-        lambda: _draw(path, run, comparison, animation=animation), start=draw and draw_aside()
-    )
-    with job:
-        files = {"config": write_text(path / "config.toml", run.config.text)}
-        files.update(write_data(path, run))
-        figure_files: dict[str, Path] = {}
-        gif: Path | None = None
-        if draw:
-            figure_files, gif = job.result(time.monotonic() + _PATIENCE)
-            if gif is not None:
-                files["animation"] = gif
-            figure_files.update(_draw_capture(path, run))
+    drawing = _drawing(path, run, comparison, animation=animation)
+    # Whatever happens from here on (Ctrl-C included), the helper has ended when this returns.
+    with helper if helper is not None else contextlib.nullcontext():
+        job: _Aside
+        if helper is not None and draw and helper.hand(drawing):
+            job = helper
+        else:  # hand() stopped the helper it could not use
+            job = _Aside(drawing, start=draw and draw_aside())
+        with job:
+            files = {"config": write_text(path / "config.toml", run.config.text)}
+            files.update(write_data(path, run))
+            figure_files: dict[str, Path] = {}
+            gif: Path | None = None
+            if draw:
+                figure_files, gif = job.result(time.monotonic() + _PATIENCE)
+                if gif is not None:
+                    files["animation"] = gif
+                figure_files.update(_draw_capture(path, run))
     files.update(figure_files)
     files["report"] = write_report(
         path,
@@ -149,16 +171,10 @@ _THERE = ("base_attitude",)  # and the mesh history and the animation
 _PATIENCE = 180.0
 
 
-def _draw(
+def _drawing(
     path: Path, run: Run, comparison: Mapping[str, Run] | None, *, animation: bool
-) -> tuple[dict[str, Path], Path | None]:
-    """Draw the figures (and the GIF) of ``run`` into ``path``: by name, and the GIF or None."""
-    from freefloat.plotting import FIGURE_FILES, animate, prepare
-    from freefloat.plotting import figures as draw_figures
-    from freefloat.plotting.mesh_history import plot_mesh_history
-
-    prepare()  # matplotlib imported once, before the work is split: a forked child inherits it
-
+) -> _Drawing:
+    """What :class:`_Drawing` draws the figures (and the GIF) of ``run`` from, into ``path``."""
     compare: dict[str, Any] | None = None
     if comparison:
         # Pass each method's own simulation along, so it is not simulated again.
@@ -167,23 +183,98 @@ def _draw(
             for name, other in comparison.items()
             if other is not run
         }
-    common = {"tolerance": run.config.method.tolerance, "compare": compare, "label": run.method}
+    return _Drawing(
+        path,
+        run.result,
+        run.task,
+        run.simulation,
+        tolerance=run.config.method.tolerance,
+        label=run.method,
+        compare=compare,
+        animation=animation,
+    )
 
-    def here() -> dict[str, Path]:
-        return draw_figures(run.result, run.task, run.simulation, path, names=_HERE, **common)
 
-    def there() -> dict[str, Path]:
-        drawn = draw_figures(run.result, run.task, run.simulation, path, names=_THERE, **common)
-        drawn["mesh_history"] = plot_mesh_history(run.result, path / "mesh_history.png")
-        if animation:
-            drawn["animation"] = Path(animate(run.result, run.task, path / "animation.gif"))
-        return drawn
+@dataclasses.dataclass(frozen=True)
+class _Drawing:
+    """The figures and the GIF of a result, drawn into ``path`` when called.
 
-    mine, theirs = in_two(here, there)
-    drawn = {**mine, **theirs}
-    gif = drawn.pop("animation", None)
-    order = [*FIGURE_FILES, "mesh_history"]
-    return {name: drawn[name] for name in order if name in drawn}, gif
+    Everything :func:`freefloat.plotting.figures` and :func:`freefloat.plotting.animate` are
+    given, so that it can be handed to a helper process (see :meth:`portable`).
+    """
+
+    path: Path
+    result: Any
+    task: Any
+    simulation: Any
+    tolerance: float | None
+    label: str
+    compare: dict[str, Any] | None
+    animation: bool
+
+    def __call__(self) -> tuple[dict[str, Path], Path | None]:
+        """Draw: the figures by name, and the GIF or None."""
+        from freefloat.plotting import FIGURE_FILES, animate, prepare
+        from freefloat.plotting import figures as draw_figures
+        from freefloat.plotting.mesh_history import plot_mesh_history
+
+        prepare()  # matplotlib imported once, before the work is split: a forked child inherits it
+
+        common = {"tolerance": self.tolerance, "compare": self.compare, "label": self.label}
+        result, task, simulation, path = self.result, self.task, self.simulation, self.path
+
+        def here() -> dict[str, Path]:
+            return draw_figures(result, task, simulation, path, names=_HERE, **common)
+
+        def there() -> dict[str, Path]:
+            drawn = draw_figures(result, task, simulation, path, names=_THERE, **common)
+            drawn["mesh_history"] = plot_mesh_history(result, path / "mesh_history.png")
+            if self.animation:
+                drawn["animation"] = Path(animate(result, task, path / "animation.gif"))
+            return drawn
+
+        mine, theirs = in_two(here, there)
+        drawn = {**mine, **theirs}
+        gif = drawn.pop("animation", None)
+        order = [*FIGURE_FILES, "mesh_history"]
+        return {name: drawn[name] for name in order if name in drawn}, gif
+
+    def portable(self) -> _Drawing | None:
+        """This drawing without its CasADi graphs, which do not pickle; None where it needs them.
+
+        The figures read a solution's numbers, its mesh and its collocation scheme, and the
+        bounds of its problem's states and controls; the CasADi expressions of the
+        transcription and the phase layout are only for solving. Without a simulation (or
+        without a comparison's) the figures would simulate, which needs the problem's
+        dynamics: that stays in the process that has them.
+        """
+        if self.simulation is None or self.compare:
+            return None
+        return dataclasses.replace(self, result=_portable_result(self.result))
+
+
+def _portable_result(result: Any) -> Any:
+    """``result`` with each solution's transcription cut down to its problem's bounds."""
+
+    def cut(solution: Any) -> Any:
+        if solution is None:
+            return None
+        # What freefloat.plotting reads of a transcription: problem.phases[i].states/controls.
+        problem = types.SimpleNamespace(
+            phases=tuple(
+                types.SimpleNamespace(states=phase.states, controls=phase.controls)
+                for phase in solution.transcription.problem.phases
+            )
+        )
+        return dataclasses.replace(
+            solution,
+            phases=tuple(dataclasses.replace(p, layout=None) for p in solution.phases),
+            transcription=types.SimpleNamespace(problem=problem),
+        )
+
+    return dataclasses.replace(
+        result, solution=cut(result.solution), failed_solution=cut(result.failed_solution)
+    )
 
 
 class _Aside:
@@ -196,26 +287,35 @@ class _Aside:
     Ctrl-C here): it never writes after its caller has moved on.
     """
 
-    def __init__(self, job: Callable[[], T], *, start: bool) -> None:
+    def __init__(self, job: Callable[[], Any], *, start: bool) -> None:
         self.job = job
         self.pid: int | None = None
         self.read = -1
         if start:
-            self._fork()
+            self._fork(job)
 
-    def _fork(self) -> None:
+    def _fork(self, work: Callable[[], Any], keep: int = -1, drop: int = -1) -> None:
+        """Fork a child that runs ``work()`` and pickles what it returned into ``self.read``.
+
+        ``keep``: a descriptor the child keeps and this process closes; ``drop``: one this
+        process keeps and the child closes (the two ends of a pipe to the child).
+        """
         read, write = os.pipe()
+        parent = os.getpid()
         pid = os.fork()
         if pid == 0:  # the child: never returns, never runs the parent's exit handlers
             code = 1
             try:
                 os.close(read)
+                if drop >= 0:
+                    os.close(drop)
                 signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C and a kill end it at once
                 signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                _die_with_parent(parent)
                 # What the parent had is never garbage here: the child's collections skip it
                 # (and so copy none of its pages).
                 gc.freeze()
-                data = pickle.dumps(self.job())
+                data = pickle.dumps(work())
                 with os.fdopen(write, "wb") as pipe:
                     pipe.write(data)
                 code = 0
@@ -224,6 +324,8 @@ class _Aside:
             finally:
                 os._exit(code)
         os.close(write)
+        if keep >= 0:
+            os.close(keep)
         self.pid, self.read = pid, read
 
     def result(self, deadline: float) -> Any:
@@ -255,6 +357,198 @@ class _Aside:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+class FigureHelper(_Aside):
+    """A child process, forked before the solve, that draws the run's figures and the GIF.
+
+    ``freefloat solve`` starts it (:func:`figure_helper`) once its own imports are done (the
+    child inherits them) and before it solves: meanwhile the child imports matplotlib, Pillow
+    and :mod:`freefloat.plotting` and loads the font (:func:`_warm_up`), a third of a second
+    to half a second that :func:`write_run`'s own child would spend after the solve. Then it
+    waits for :meth:`hand` to send it a :class:`_Drawing` (pickled, through a pipe), draws it
+    and sends back what it drew, as :class:`_Aside`'s child does; a child that failed, died or
+    took past the deadline is stopped and the drawing done here (:meth:`_Aside.result`).
+
+    It forks before the solve starts anything: the only threads then are the BLAS libraries'
+    idle workers, which the child does not use before OpenBLAS's fork handler reset them, as
+    after a fork at :func:`write_run`. It ignores Ctrl-C: a Ctrl-C during the solve stops the
+    solve, whose results are still written and drawn; this process stops the child when the
+    Ctrl-C ends the command, and the kernel does when this process dies (Linux's parent-death
+    signal).
+    """
+
+    def __init__(self) -> None:
+        super().__init__(_nothing, start=False)
+        self.request = -1  # this end sends the drawing; closed once it is sent
+        self._pending = memoryview(b"")
+        read, write = os.pipe()
+        try:
+            self._fork(lambda: _serve(read), keep=read, drop=write)
+        except BaseException:  # no child (the process limit): no pipe either
+            os.close(read)
+            os.close(write)
+            raise
+        self.request = write
+
+    def hand(self, drawing: _Drawing) -> bool:
+        """Send ``drawing`` to the child; False (and the child stopped) where it cannot be.
+
+        What fits in the pipe is sent at once, the rest by :meth:`result`: this process does
+        not wait for a child still importing.
+        """
+        data = None
+        if self.pid is not None and self.request >= 0:
+            try:
+                portable = drawing.portable()
+                if portable is not None:
+                    data = pickle.dumps(portable, protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception:  # a task or result of a kind that does not pickle: drawn here
+                data = None
+        if data is None:
+            self.stop()
+            return False
+        self.job = drawing
+        self._pending = memoryview(data)
+        with contextlib.suppress(OSError):  # a larger pipe where allowed (Linux: up to 1 MiB)
+            fcntl.fcntl(self.request, _F_SETPIPE_SZ, min(max(len(data), 1 << 16), 1 << 20))
+        os.set_blocking(self.request, False)
+        self._send(time.monotonic())
+        return True
+
+    def _send(self, deadline: float) -> bool:
+        """Write what is left of the drawing before ``deadline``; whether all of it went."""
+        while self._pending:
+            try:
+                sent = os.write(self.request, self._pending)
+            except BlockingIOError:
+                left = deadline - time.monotonic()
+                if left <= 0 or not select.select([], [self.request], [], left)[1]:
+                    return False
+                continue
+            except OSError:  # the child is gone (EPIPE)
+                self._pending = memoryview(b"")
+                self._close_request()
+                return False
+            self._pending = self._pending[sent:]
+        self._close_request()  # the end of the drawing, for the child
+        return True
+
+    def result(self, deadline: float) -> Any:
+        """What the child drew; drawn here when the child failed (see :meth:`_Aside.result`)."""
+        if self.pid is not None and not self._send(deadline):
+            self.stop()
+        return super().result(deadline)
+
+    def _close_request(self) -> None:
+        if self.request >= 0:
+            os.close(self.request)
+            self.request = -1
+
+    def stop(self) -> None:
+        """Stop the child if it still runs."""
+        self._close_request()
+        super().stop()
+
+
+@contextlib.contextmanager
+def figure_helper(wanted: bool) -> Iterator[FigureHelper | None]:
+    """A :class:`FigureHelper` for the ``with`` block, where ``wanted`` and one can fork.
+
+    None where it cannot (see :func:`draw_aside`) or the fork failed: the figures are then
+    drawn as without it. Leaving the block stops the child, if :func:`write_run` did not end
+    it already.
+    """
+    helper = None
+    if wanted and draw_aside():
+        with contextlib.suppress(OSError):
+            helper = FigureHelper()
+    try:
+        yield helper
+    finally:
+        if helper is not None:
+            helper.stop()
+
+
+# fcntl.F_SETPIPE_SZ (Python 3.10+ on Linux; the number is Linux's).
+_F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)
+
+
+def _nothing() -> tuple[dict[str, Path], Path | None]:
+    """A :class:`FigureHelper` not yet handed a drawing draws nothing."""
+    return {}, None
+
+
+def _serve(request: int) -> tuple[dict[str, Path], Path | None]:
+    """The :class:`FigureHelper` child's work: warm up, read the drawing, draw it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # see FigureHelper: its parent decides
+    _warm_up()
+    # matplotlib's modules live until the end too: the collections while drawing skip them
+    # (they were half of the garbage collector's time, 0.05 of 0.1 s).
+    gc.freeze()
+    chunks = []
+    while chunk := os.read(request, 1 << 20):
+        chunks.append(chunk)
+    os.close(request)
+    if not chunks:  # the parent closed the pipe without a drawing: nothing to draw
+        raise SystemExit(1)
+    drawing = pickle.loads(b"".join(chunks))
+    return drawing()
+
+
+def _warm_up() -> None:
+    """Import what drawing needs and load the font, ahead of the drawing (in the child).
+
+    matplotlib without the docstrings of its artists (see :func:`_import_matplotlib`), then
+    the font (:func:`freefloat.plotting.prepare`) and Pillow's image formats, which the first
+    PNG would load.
+    """
+    from PIL import Image
+
+    _import_matplotlib()
+    from freefloat.plotting import prepare
+
+    prepare()
+    Image.preinit()
+
+
+def _import_matplotlib() -> None:
+    """Import matplotlib's figure and Agg canvas without building the ``Artist.set`` docstrings.
+
+    Every artist class matplotlib defines builds, as it is defined, the docstring of its
+    ``set`` method: the list of all its properties (``matplotlib.artist.kwdoc``). That was a
+    quarter to a third of the helper's warm-up on the loaded 2-core machine (0.1 to 0.2 s of
+    0.4 to 0.6 s of CPU time), and a drawing process never reads a docstring: here only, in
+    the helper child (one thread, its own interpreter), ``kwdoc`` gives an empty text during
+    the import, and is put back after it. The figures do not change: a test compares them
+    byte for byte with those drawn in one process.
+    """
+    import matplotlib.artist
+
+    kwdoc = getattr(matplotlib.artist, "kwdoc", None)
+    if kwdoc is None:  # another matplotlib: imported as it is
+        return
+    matplotlib.artist.kwdoc = lambda artist: ""
+    try:
+        from matplotlib import font_manager  # noqa: F401
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
+        from matplotlib.figure import Figure  # noqa: F401
+    finally:
+        matplotlib.artist.kwdoc = kwdoc
+
+
+def _die_with_parent(parent: int) -> None:
+    """Have the kernel end this child process when its parent ``parent`` dies (Linux).
+
+    A parent killed outright (SIGKILL, the out-of-memory killer) cannot stop its helper: the
+    helper would go on drawing into a staging directory nobody will swap in.
+    """
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # it died before the call: nobody to draw for
+        os._exit(1)
 
 
 def in_two(here: Callable[[], T], there: Callable[[], U]) -> tuple[T, U]:
@@ -304,13 +598,14 @@ def _may_fork() -> bool:
 
 
 def draw_aside() -> bool:
-    """Whether :func:`write_run` draws the figures and the GIF in a child process.
+    """Whether the figures and the GIF are drawn in a child process.
 
     By default where it can fork (see :func:`_may_fork`); ``FREEFLOAT_FIGURE_HELPER=off``
-    draws them here. The child starts before the data files are written and imports
-    matplotlib meanwhile; what it loads and draws (a third of the process's memory, most of
-    its objects) is then never torn down by this process at exit, which took about a tenth of
-    a second with matplotlib loaded.
+    draws them here. The child of ``freefloat solve`` starts before the solve
+    (:func:`figure_helper`), that of :func:`write_run` before the data files are written; each
+    imports matplotlib meanwhile, and what it loads and draws (a third of the process's
+    memory, most of its objects) is then never torn down by this process at exit, which took
+    about a tenth of a second with matplotlib loaded.
     """
     return _switch() not in ("off", "0", "no", "false") and _may_fork()
 
