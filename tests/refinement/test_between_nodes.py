@@ -207,6 +207,52 @@ def test_gpm_on_a_bang_bang_minimum_time_problem_is_not_reported_solved():
     assert result.history[-1].max_error > 1e-6
 
 
+def rate_limited_double_integrator(v_max: float = 0.6, duration: float = 2.0) -> ff.Problem:
+    """``x'' = u``, minimum ``int u^2 dt``, rest to rest over a distance 1 in ``duration``, with
+    ``|x'| <= v_max``: the rate rides its bound on an arc, as a joint rate does on a robot.
+
+    Closed form (derived for this test; a first-order state constraint with a regular
+    Hamiltonian, so the control is continuous at the junctions: Jacobson, Lele & Speyer,
+    J. Math. Anal. Appl. 35(2), 1971): off the arc the costate of ``x'`` is linear, so
+    ``u = c (t1 - t)`` on ``[0, t1]`` with ``c = 2 v_max / t1^2``, zero on the arc, and the
+    mirror image after it. The distance ``v_max (T - 2 t1 / 3) = 1`` gives
+    ``t1 = 3 (T - 1 / v_max) / 2 = 0.5`` and ``J* = 8 v_max^2 / (3 t1) = 1.92``.
+    """
+    phase = ff.Phase(
+        "main",
+        states=[
+            ff.State("x", bounds=(-2.0, 2.0), initial=0.0, final=1.0),
+            ff.State("v", bounds=(-v_max, v_max), initial=0.0, final=0.0),
+        ],
+        controls=[ff.Control("u", bounds=(-10.0, 10.0))],
+        dynamics=lambda t, x, u, p: ca.vertcat(x[1], u[0]),
+        lagrange=lambda t, x, u, p: u[0] ** 2,
+        t0=0.0,
+        tf=duration,
+        guess=ff.Guess(
+            time=[0.0, duration], states=[[0.0, 0.0], [1.0, 0.0]], controls=[[0.0], [0.0]]
+        ),
+    )
+    return ff.Problem(phase, name="rate_limited_double_integrator")
+
+
+@pytest.mark.parametrize("refiner", ["ph-adaptive", "hp-adaptive"])
+def test_a_rate_riding_its_bound_on_an_arc_is_solved_to_the_closed_form(refiner):
+    # The joint-rate arcs of the spatial examples in miniature: the bulge at the junctions is
+    # refined until the bound holds between the nodes, and J reaches its closed form.
+    problem = rate_limited_double_integrator()
+    result = ff.solve(problem, refiner=refiner)
+    assert result.status is ff.Status.SOLVED, result.message
+    assert abs(result.objective - 1.92) / 1.92 <= 1e-6
+    assert result.between_nodes is not None and result.between_nodes.max_violation <= 1e-6
+    assert independent_excess(problem, result.solution) <= 1e-6
+    # The bound is active on the arc [0.5, 1.5] s, and only there.
+    sol = result.solution.phase(0)
+    v = sol.state(np.array([0.25, 0.75, 1.0, 1.25, 1.75]))[:, 1]
+    assert np.allclose(v[1:4], 0.6, atol=1e-6)
+    assert np.all(v[[0, 4]] < 0.6 - 0.05)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ff.problems.names())
 def test_every_library_problem_holds_its_constraints_between_the_nodes(name):
