@@ -302,3 +302,32 @@ def test_animation_holds_the_target_at_the_end_effector(run, tmp_path, monkeypat
     # Before capture the target is the free one (numeric motion), at capture on the end effector.
     last = int(np.argmax(scene.held)) - 1
     np.testing.assert_allclose(scene.target.grapple[last], scene.ee[last, 0], atol=1e-6)
+
+
+def test_the_detumble_phase_has_its_own_data_files(run, tmp_path):
+    import csv
+
+    from freefloat.io.results import write_data
+
+    files = write_data(tmp_path, run)
+    assert {"trajectory_detumble", "nodes_detumble"} <= set(files)
+    detumble = run.result.solution.phase(1)
+    with (tmp_path / "trajectory_detumble.csv").open(encoding="utf-8") as handle:
+        rows = list(csv.reader(handle))
+    header, first, last = rows[0], rows[1], rows[-1]
+    assert header[:3] == ["time [s]", "q_joint1 [rad]", "q_joint2 [rad]"]
+    assert header[-2:] == ["tau_joint1 [N m]", "tau_joint2 [N m]"]
+    assert float(first[0]) == pytest.approx(detumble.t0, abs=1e-12)
+    assert float(last[0]) == pytest.approx(detumble.tf, abs=1e-12)
+    # Its first row is the phase's initial state; its last one is at rest.
+    n_states = len(detumble.state_names)
+    assert np.allclose([float(v) for v in first[1 : 1 + n_states]], detumble.states[0], atol=1e-12)
+    assert np.allclose([float(v) for v in last[3:5]], 0.0, atol=1e-9)
+    with (tmp_path / "nodes_detumble.csv").open(encoding="utf-8") as handle:
+        nodes = list(csv.reader(handle))
+    assert nodes[0][:3] == ["kind", "interval", "time [s]"]
+    assert len(nodes) - 1 == len(detumble.time)
+    saved = json.loads((tmp_path / "solution.json").read_text(encoding="utf-8"))
+    assert [p["phase"] for p in saved["phases"]] == ["capture", "detumble"]
+    assert saved["phase"] == "capture"  # the first phase stays at the top level
+    assert saved["phases"][1]["states"] == detumble.states.tolist()

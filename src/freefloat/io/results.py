@@ -16,8 +16,12 @@ column as the problem names its variable: the joint torques are ``tau_*`` in bot
 ``solution.json`` and the figures. Every base angle is in rad, as ``base_rotation`` in
 ``summary.json`` and the attitude figure. A reader that wants the bare names splits on
 ``" ["``.
+* ``trajectory_<phase>.csv`` and ``nodes_<phase>.csv``: the same two tables for each later
+  phase of a multi-phase task (the ``detumble`` after a capture): that phase's states and
+  controls on a uniform grid of its time span, and at its state points and nodes;
 * ``solution.json``: what ``freefloat verify`` needs to rebuild the solution (mesh, scheme,
-  values at the state points and nodes);
+  values at the state points and nodes), for the first phase at the top level and, with more
+  than one phase, for every phase under ``phases``;
 * ``mesh_history.json``: one entry per mesh iteration;
 * PNG figures, ``animation.gif`` and ``report.html``, written by :mod:`freefloat.outputs`
   (figures are drawn in the plotting room, above this one).
@@ -44,6 +48,7 @@ from freefloat.io.run import Run
 from freefloat.planning.capture import Capture, capture_report
 from freefloat.planning.detumble import detumble_report
 from freefloat.refinement.between_nodes import BetweenNodes, check_simulation
+from freefloat.solution import PhaseSolution
 from freefloat.verify import base_motion
 
 DENSE_POINTS = 501
@@ -265,13 +270,15 @@ def joint_units(run: Run) -> tuple[list[str], list[str], list[str]]:
     )
 
 
-def control_units(run: Run) -> list[str]:
-    """The unit of each control: the joint torques (N m, N), then an inverse-dynamics
-    formulation's joint accelerations, base twist and base acceleration (``qdd_*``, ``V0_*``,
-    ``A0_*``; linear ``x y z``, angular ``w*``)."""
+def control_units(run: Run, phase: PhaseSolution | None = None) -> list[str]:
+    """The unit of each control of ``phase`` (default the first): the joint torques (N m, N),
+    then an inverse-dynamics formulation's joint accelerations, base twist and base
+    acceleration (``qdd_*``, ``V0_*``, ``A0_*``; linear ``x y z``, angular ``w*``)."""
     q_units, _, tau_units = joint_units(run)
     n = len(tau_units)
-    names = run.result.solution.phase(0).control_names if run.result.solution else ()
+    if phase is None and run.result.solution is not None:
+        phase = run.result.solution.phase(0)
+    names = phase.control_names if phase is not None else ()
     units = list(tau_units)
     for name in names[n:]:
         kind, _, axis = name.partition("_")
@@ -347,9 +354,38 @@ def write_data(directory: Path, run: Run) -> dict[str, Path]:
         )
         files["trajectory"] = write_text(directory / "trajectory.csv", _csv(header, table))
         files["nodes"] = write_text(directory / "nodes.csv", _nodes_csv(phase, run))
+        for k in range(1, len(sol.phases)):
+            # A later phase (the detumble after a capture): its own two tables, named after it.
+            later = sol.phase(k)
+            files[f"trajectory_{later.name}"] = write_text(
+                directory / f"trajectory_{later.name}.csv", _phase_trajectory_csv(later, run)
+            )
+            files[f"nodes_{later.name}"] = write_text(
+                directory / f"nodes_{later.name}.csv", _nodes_csv(later, run)
+            )
         files["solution"] = write_json(directory / "solution.json", solution_data(run))
     files["summary"] = write_json(directory / "summary.json", summary(run))
     return files
+
+
+def _phase_trajectory_csv(phase, run: Run, points: int = DENSE_POINTS) -> str:
+    """A later phase's states and controls on a uniform grid of its time span."""
+    time_grid = np.linspace(phase.t0, phase.tf, points)
+    header = [
+        _with_unit("time", "s"),
+        *(
+            _with_unit(name, unit)
+            for name, unit in zip(
+                phase.state_names, state_units(run, phase.state_names), strict=True
+            )
+        ),
+        *(
+            _with_unit(name, unit)
+            for name, unit in zip(phase.control_names, control_units(run, phase), strict=True)
+        ),
+    ]
+    table = np.column_stack([time_grid, phase.state(time_grid), phase.control(time_grid)])
+    return _csv(header, table)
 
 
 def _nodes_csv(phase, run: Run) -> str:
@@ -362,7 +398,7 @@ def _nodes_csv(phase, run: Run) -> str:
     ]
     controls = [
         _with_unit(name, unit)
-        for name, unit in zip(phase.control_names, control_units(run), strict=True)
+        for name, unit in zip(phase.control_names, control_units(run, phase), strict=True)
     ]
     writer.writerow(["kind", "interval", _with_unit("time", "s"), *states, *controls])
     disc = phase.discretisation
@@ -390,7 +426,15 @@ def _nodes_csv(phase, run: Run) -> str:
 def solution_data(run: Run) -> dict[str, Any]:
     """Mesh, scheme and node values: enough to rebuild the solution's interpolants."""
     assert run.result.solution is not None
-    phase = run.result.solution.phase(0)
+    sol = run.result.solution
+    data = _phase_data(run, sol.phase(0))
+    if len(sol.phases) > 1:
+        # Every phase (the first one's keys stay at the top level, which `verify` reads).
+        data["phases"] = [_phase_data(run, sol.phase(k)) for k in range(len(sol.phases))]
+    return data
+
+
+def _phase_data(run: Run, phase: PhaseSolution) -> dict[str, Any]:
     return {
         "phase": phase.name,
         "scheme": run.config.method.scheme,
