@@ -62,12 +62,22 @@ _DIGESTS: dict[tuple[int, tuple[str, ...]], tuple[ca.Function, str]] = {}
 """Digests already computed, by Function identity (the Function is kept so that its id is not
 reused): serializing the 7-joint node Hessian takes 0.8 s, and a solve asks several times."""
 
+_SERIALIZED: dict[int, tuple[ca.Function, str]] = {}
+"""Each Function's serialization, by identity: the digest's input, written again for a
+background compile instead of serializing the Function a second time (``Function.save``)."""
+
+
+def _serialized(function: ca.Function) -> str:
+    if id(function) not in _SERIALIZED:
+        _SERIALIZED[id(function)] = (function, function.serialize())
+    return _SERIALIZED[id(function)][1]
+
 
 def _digest(function: ca.Function, flags: tuple[str, ...]) -> str:
     key = (id(function), flags)
     if key not in _DIGESTS:
         digest = hashlib.sha256()
-        for part in (ca.CasadiMeta.version(), " ".join(flags), function.serialize()):
+        for part in (ca.CasadiMeta.version(), " ".join(flags), _serialized(function)):
             digest.update(part.encode())
         _DIGESTS[key] = (function, digest.hexdigest()[:20])
     return _DIGESTS[key][1]
@@ -242,8 +252,8 @@ def _start_job(
         nice = ["nice", "-n", "19"] if background and shutil.which("nice") else []
         if background:
             # C generation takes seconds to tens of seconds for a spatial arm's Hessian: in the
-            # background process too, from the serialized Function (Function.save is fast).
-            function.save(str(work / f"{name}.casadi"))
+            # background process too, from the Function serialized for the digest.
+            (work / f"{name}.casadi").write_text(_serialized(function), encoding="utf-8")
             generate = shlex.join([*nice, sys.executable, "-c", _GENERATE, str(work), name])
             generate += " && "
         else:
@@ -284,7 +294,8 @@ def _start_job(
 _GENERATE = (
     "import os, sys; import casadi as ca; work, name = sys.argv[1], sys.argv[2]; "
     "g = ca.CodeGenerator(name + '.c'); "
-    "g.add(ca.Function.load(os.path.join(work, name + '.casadi'))); "
+    "source = open(os.path.join(work, name + '.casadi'), encoding='utf-8').read(); "
+    "g.add(ca.Function.deserialize(source)); "
     "g.generate(work + os.sep)"
 )
 """The background process's C generation: ``python -c _GENERATE WORK NAME``."""
