@@ -23,10 +23,24 @@ from freefloat.mesh import Mesh
 from freefloat.nlp import IPOPT_DEFAULTS, NLPSolver
 from freefloat.ocp import Problem
 from freefloat.refinement import RefinementStep, Refiner, get_refiner
-from freefloat.refinement.between_nodes import DEFAULT_SAMPLES, BetweenNodes, check_solution
+from freefloat.refinement.between_nodes import (
+    DEFAULT_SAMPLES,
+    BetweenNodes,
+    check_solution,
+    passed_bounds,
+)
 from freefloat.refinement.warm_start import dual_values, primal_values
 from freefloat.solution import Solution, build_solution
-from freefloat.transcription import Derivatives, Radau, Scheme, guess_values, transcribe
+from freefloat.transcription import (
+    BoundWindow,
+    Derivatives,
+    Radau,
+    Scheme,
+    Transcription,
+    guess_values,
+    transcribe,
+)
+from freefloat.transcription.blocks import BOUNDS_BETWEEN_NODES as BOUNDS_BETWEEN_NODES_BLOCK
 from freefloat.transcription.derivatives import as_derivatives, start_deferred_compiles
 
 DEFAULT_MESH = Mesh.uniform(10, 4)
@@ -123,6 +137,9 @@ class MeshIteration:
         the NLP failed).
     between_nodes_where : str
         What that excess is and where (empty when all hold).
+    bound_rows : int
+        Rows that imposed state bounds between the state points in this NLP
+        (``solve(bounds_between_nodes="impose")``; 0 otherwise).
     """
 
     iteration: int
@@ -148,6 +165,7 @@ class MeshIteration:
     note: str = ""
     between_nodes: float = math.nan
     between_nodes_where: str = ""
+    bound_rows: int = 0
 
     @property
     def n_intervals(self) -> int:
@@ -185,6 +203,7 @@ class MeshIteration:
             "note": self.note,
             "between_nodes": None if math.isnan(self.between_nodes) else self.between_nodes,
             "between_nodes_where": self.between_nodes_where,
+            "bound_rows": self.bound_rows,
         }
 
 
@@ -283,6 +302,7 @@ def solve(
     throw: bool = False,
     verbose: bool = False,
     callback: Callable[[MeshIteration], None] | None = None,
+    bounds_between_nodes: str = "check",
 ) -> Result:
     """Solve an optimal control problem by direct collocation.
 
@@ -324,6 +344,15 @@ def solve(
         Print one line per mesh iteration.
     callback : callable, optional
         Called with each :class:`MeshIteration` as it completes.
+    bounds_between_nodes : {"check", "impose"}
+        ``"check"`` (default): the state bounds are imposed at the state points and checked
+        between them (the refiner adds points where they fail). ``"impose"``: also imposed
+        between the state points, by linear rows at the midpoints of the intervals and states
+        where a solved mesh passed them (:mod:`freefloat.transcription.bound_windows`), from
+        the second mesh on and once the worst excess is at most :data:`IMPOSE_FROM`. Where
+        states ride their bounds along arcs (a robot's joint rates), that replaces a long tail
+        of meshes that chase the polynomial's bulge at the junctions: on the 7-DOF satellite
+        reach 8 NLPs instead of 17 for the same optimum (``docs/refinement.md``).
 
     Returns
     -------
@@ -335,6 +364,15 @@ def solve(
     if isinstance(refiner, str):
         refiner = get_refiner(refiner)
     _check_arguments(limits, refiner, callback)
+    if bounds_between_nodes not in BOUNDS_BETWEEN_NODES:
+        raise ProblemDefinitionError(
+            describe(
+                "solve: bounds_between_nodes",
+                " or ".join(repr(m) for m in BOUNDS_BETWEEN_NODES),
+                repr(bounds_between_nodes),
+                'use "impose" to impose the bounds between the state points where they fail.',
+            )
+        )
     settings = _Settings(
         problem=problem,
         scheme=Radau() if scheme is None else scheme,
@@ -348,6 +386,7 @@ def solve(
         verbose=verbose,
         callback=callback,
         start=start,
+        impose_bounds=bounds_between_nodes == "impose" and refiner is not None,
     )
     meshes = _initial_meshes(problem, mesh)
     _check_initial_size(meshes, limits)
@@ -457,6 +496,7 @@ class _Settings:
     verbose: bool
     callback: Callable[[MeshIteration], None] | None
     start: float
+    impose_bounds: bool = False
 
 
 @dataclass(frozen=True)
@@ -494,6 +534,7 @@ class SolveState:
     seen: frozenset[tuple[Mesh, ...]] = frozenset()
     between_nodes: BetweenNodes | None = None
     previous_between_nodes: BetweenNodes | None = None
+    bound_windows: tuple[tuple[BoundWindow, ...], ...] | None = None
     stop: StopReason | None = None
     status: Status = Status.FAILED
     message: str = "not started"
@@ -534,12 +575,15 @@ def _step(settings: _Settings, state: SolveState) -> SolveState:
     refiner_state, previous = state.refiner_state, state.previous
     between = state.between_nodes
     solved = attempt.nlp.status is Status.SOLVED
+    windows = state.bound_windows
     if solved:
         between = _check_between_nodes(settings, solution)
+        windows = _more_windows(settings, state, solution, between)
     if settings.refiner is not None and solved:
         step = settings.refiner.step(settings.problem, solution, meshes, refiner_state)
         refiner_state, previous = step.state, solution
     row = _row(iteration, meshes, attempt, solution, step, time.perf_counter() - t_est)
+    row = replace(row, bound_rows=_bound_rows(attempt.transcription))
     if solved and between is not None:
         worst = between.worst
         row = replace(
@@ -556,6 +600,7 @@ def _step(settings: _Settings, state: SolveState) -> SolveState:
         seen=state.seen | {meshes},
         previous_between_nodes=state.between_nodes,
         between_nodes=between if solved else None,
+        bound_windows=windows,
     )
     return _decide(settings, state, attempt.nlp, step)
 
@@ -583,6 +628,7 @@ def _solve_nlp(settings: _Settings, state: SolveState) -> _Attempt:
         auto_scale=settings.auto_scale,
         initial_values=values,
         derivatives=settings.derivatives,
+        bound_windows=state.bound_windows,
     )
     transcribe_time = time.perf_counter() - t_build
     duals = None
@@ -722,8 +768,61 @@ def _check_between_nodes(settings: _Settings, solution: Solution) -> BetweenNode
     return check_solution(
         solution,
         settings.problem,
-        samples=getattr(estimate, "constraint_samples", DEFAULT_SAMPLES),
+        samples=_constraint_samples(settings),
         admissible=getattr(estimate, "admissible", True),
+    )
+
+
+def _constraint_samples(settings: _Settings) -> int:
+    """Samples per interval of the refiner's estimate's bound check."""
+    estimate = getattr(settings.refiner, "estimate", None)
+    return int(getattr(estimate, "constraint_samples", DEFAULT_SAMPLES))
+
+
+BOUNDS_BETWEEN_NODES = ("check", "impose")
+"""What ``solve(bounds_between_nodes=...)`` accepts."""
+
+IMPOSE_FROM = 1e-3
+"""``bounds_between_nodes="impose"`` adds windows once a mesh's worst between-node excess is at
+most this, and never after the first NLP. Before that a mesh is too coarse for its excursions
+to say where the bounds are ridden, and rows imposed there steer the next NLPs: measured on the
+UR5 satellite reach, windows from the first mesh on end in its worse local minimum (J = 0.2812
+against 0.2644); from the second, 6 NLPs instead of 11 and the same optimum."""
+
+IMPOSE_ABOVE = 0.1
+"""A window is added where the excess passes this fraction of the mesh tolerance."""
+
+
+def _more_windows(
+    settings: _Settings, state: SolveState, solution: Solution, between: BetweenNodes
+) -> tuple[tuple[BoundWindow, ...], ...] | None:
+    """The bound windows for the next mesh: the kept ones and those this solution asks for."""
+    windows = state.bound_windows
+    tolerance = getattr(settings.refiner, "tolerance", None)
+    if not settings.impose_bounds or not state.history or not isinstance(tolerance, float | int):
+        return windows
+    if windows is None and between.max_violation > IMPOSE_FROM:
+        return None
+    new = passed_bounds(
+        settings.problem,
+        solution,
+        IMPOSE_ABOVE * float(tolerance),
+        samples=_constraint_samples(settings),
+    )
+    old = windows or ((),) * len(new)
+    merged = tuple(
+        tuple(dict.fromkeys((*kept, *added))) for kept, added in zip(old, new, strict=True)
+    )
+    return merged if any(merged) else windows
+
+
+def _bound_rows(transcription: Transcription) -> int:
+    """Rows imposing state bounds between the state points in ``transcription``."""
+    return sum(
+        block.size
+        for layout in transcription.layout.phases
+        for block in layout.blocks
+        if block.name == BOUNDS_BETWEEN_NODES_BLOCK
     )
 
 

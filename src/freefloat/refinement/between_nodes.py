@@ -36,6 +36,7 @@ from freefloat.mesh import Mesh
 from freefloat.ocp import Phase, Problem
 from freefloat.refinement._intervals import PhasePolynomials, _mapped
 from freefloat.solution import Solution
+from freefloat.transcription import BoundWindow
 
 DEFAULT_SAMPLES = 20
 """Equispaced samples per mesh interval where the constraints are checked."""
@@ -340,6 +341,36 @@ def check_samples(
 
 
 # -- helpers -------------------------------------------------------------------------------------
+
+
+def passed_bounds(
+    problem: Problem,
+    solution: Solution,
+    level: float,
+    *,
+    samples: int = DEFAULT_SAMPLES,
+) -> tuple[tuple[BoundWindow, ...], ...]:
+    """Per phase, a :class:`~freefloat.transcription.BoundWindow` for each interval and state
+    whose state polynomial passes the state's bound by more than ``level`` (scaled as the check
+    scales it) on ``samples`` equispaced points of the interval."""
+    found: list[tuple[BoundWindow, ...]] = []
+    for phase, sol in zip(problem.phases, solution.phases, strict=True):
+        lo, hi = _bounds(phase.states)
+        if not np.any(np.isfinite(lo) | np.isfinite(hi)):
+            found.append(())
+            continue
+        poly = PhasePolynomials.of_solution(phase, sol)
+        b = np.asarray(poly.mesh.breakpoints, dtype=float)
+        windows: list[BoundWindow] = []
+        for k in range(poly.mesh.n_intervals):
+            _, interp_x, _ = sample_matrices(poly.scheme, poly.mesh.degrees[k], samples)
+            excess = _excess(interp_x @ poly.states[k], lo, hi)
+            windows += [
+                BoundWindow(float(b[k]), float(b[k + 1]), int(j))
+                for j in np.flatnonzero(np.max(excess, axis=0) > level)
+            ]
+        found.append(tuple(windows))
+    return tuple(found)
 
 
 def _bounds(variables) -> tuple[np.ndarray, np.ndarray]:

@@ -28,6 +28,7 @@ PATH = "path"
 TIME_ORDER = "time_order"
 EVENTS = "events"
 LINKAGE = "linkage"
+BOUNDS_BETWEEN_NODES = "bounds_between_nodes"
 """Names (or name prefixes, as ``"linkage:<name>"``) of the blocks a transcription builds."""
 
 ENTRIES = ("node", "interval", "junction", "row")

@@ -8,6 +8,7 @@ quadrature are sparse matrix products.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -16,6 +17,7 @@ import numpy as np
 from freefloat.mesh import Mesh
 from freefloat.ocp import Phase, variable_scales
 from freefloat.transcription.blocks import (
+    BOUNDS_BETWEEN_NODES,
     COSTATE,
     DEFECTS,
     DENSITY,
@@ -23,6 +25,7 @@ from freefloat.transcription.blocks import (
     KEEP,
     PATH,
     TIME_ORDER,
+    ZERO,
     ConstraintBlock,
     NodeTerms,
     PhaseSymbols,
@@ -31,6 +34,7 @@ from freefloat.transcription.blocks import (
     place,
     sparse_dm,
 )
+from freefloat.transcription.bound_windows import BoundWindow, window_rows
 from freefloat.transcription.derivatives import PhaseScaling
 from freefloat.transcription.discretisation import Discretisation
 from freefloat.transcription.layout import PhaseLayout
@@ -100,9 +104,11 @@ def build_phase(
     z_offset: int,
     g_offset: int,
     auto_scale: bool,
+    windows: Sequence[BoundWindow] = (),
 ) -> BuiltPhase:
     """The symbols, constraint blocks (rows from ``g_offset`` on), bounds and layout of
-    ``phase`` on ``disc``, its variables from ``z_offset`` on."""
+    ``phase`` on ``disc``, its variables from ``z_offset`` on; ``windows``: where its state
+    bounds are also imposed between the state points (:mod:`.bound_windows`)."""
     scaling = _scaling(phase, auto_scale)
     var = _variables(phase, disc, scaling, z_offset)
     nx, n_nodes = phase.n_states, disc.node_s.size
@@ -138,6 +144,7 @@ def build_phase(
             _defects(symbols),
             *scheme.constraint_blocks(symbols),
             *_path(phase, symbols, path),
+            *_bounds_between_nodes(phase, symbols, mesh, scheme, scaling, windows),
             *_time_order(phase, duration),
             *_events(phase, events),
         ],
@@ -262,6 +269,42 @@ def _path(phase: Phase, s: PhaseSymbols, path: ca.MX) -> tuple[ConstraintBlock, 
         ),
     )
     return (block,)
+
+
+def _bounds_between_nodes(
+    phase: Phase,
+    s: PhaseSymbols,
+    mesh: Mesh,
+    scheme: Scheme,
+    scaling: PhaseScaling,
+    windows: Sequence[BoundWindow],
+) -> tuple[ConstraintBlock, ...]:
+    """The state bounds at points between the state points, on ``windows`` (linear rows)."""
+    if not windows:
+        return ()
+    disc = s.disc
+    matrix, states = window_rows(
+        mesh, scheme, disc.interval_state_points, phase.n_states, disc.state_s.size, windows
+    )
+    if not states.size:
+        return ()
+    lo = np.array([phase.states[j].bounds[0] for j in states], dtype=float)
+    hi = np.array([phase.states[j].bounds[1] for j in states], dtype=float)
+    scale, shift = scaling.state_scale[states], scaling.state_shift[states]
+    return (
+        ConstraintBlock(
+            name=BOUNDS_BETWEEN_NODES,
+            lower=(lo - shift) / scale,
+            upper=(hi - shift) / scale,
+            row_map=RowMap(
+                tuple(f"bound of state '{phase.state_names[j]}' between nodes" for j in states),
+                "row",
+            ),
+            # Rows of a new mesh are at new times: their multipliers start again from zero.
+            transfer=ZERO,
+            linear=ca.mtimes(sparse_dm(matrix), ca.vec(s.x_hat)),
+        ),
+    )
 
 
 def _time_order(phase: Phase, duration: ca.MX) -> tuple[ConstraintBlock, ...]:

@@ -27,6 +27,7 @@ from freefloat.transcription.blocks import (
     place,
     stacked,
 )
+from freefloat.transcription.bound_windows import BoundWindow
 from freefloat.transcription.derivatives import (
     Derivatives,
     as_derivatives,
@@ -72,6 +73,7 @@ def transcribe(
     auto_scale: bool = True,
     initial_values: Sequence[PhaseValues] | None = None,
     derivatives: Derivatives | str | None = None,
+    bound_windows: Sequence[Sequence[BoundWindow]] | None = None,
 ) -> Transcription:
     """Transcribe ``problem`` on ``meshes`` (one per phase, or one for all) with ``scheme``.
 
@@ -90,6 +92,9 @@ def transcribe(
         per-node Functions assembled by sparse scatter, see
         :mod:`freefloat.transcription.derivatives`); ``"graph"``: CasADi differentiates the
         whole NLP graph on each mesh (only the nonlinear part of ``g``).
+    bound_windows : sequence of sequences of BoundWindow, optional
+        One per phase: where its state bounds are also imposed between the state points
+        (:mod:`freefloat.transcription.bound_windows`); default nowhere.
     """
     scheme = as_scheme(scheme)
     options = as_derivatives(derivatives)
@@ -97,8 +102,13 @@ def transcribe(
     discs = tuple(discretise(mesh, scheme) for mesh in mesh_tuple)
     built: list[BuiltPhase] = []
     z_offset = g_offset = 0
-    for phase, mesh, disc in zip(problem.phases, mesh_tuple, discs, strict=True):
-        built.append(build_phase(phase, mesh, scheme, disc, z_offset, g_offset, auto_scale))
+    windows = (
+        tuple(tuple(w) for w in bound_windows)
+        if bound_windows is not None
+        else ((),) * len(problem.phases)
+    )
+    for phase, mesh, disc, own in zip(problem.phases, mesh_tuple, discs, windows, strict=True):
+        built.append(build_phase(phase, mesh, scheme, disc, z_offset, g_offset, auto_scale, own))
         z_offset += built[-1].z.numel()
         g_offset = built[-1].layout.blocks[-1].rows.stop
     linkages, g_offset = place(_linkage_blocks(problem, built), g_offset)
