@@ -10,7 +10,7 @@ manoeuvre solved ph-adaptively to a mesh tolerance of 1e-6 (IPOPT tol 1e-10):
   same bus, ``benchmarks/configs/satellite_ur5_reach.toml``;
 * ``dual``: two iiwa arms on one satellite (14 joints), ``examples/dual_arm_satellite.toml``;
 
-under three variants, the config's ``[task] guess`` and ``[method] jit`` overridden:
+under these variants, the config's ``[task] guess`` and ``[method] jit`` overridden:
 
 * ``before``: ``guess = "linear"``, ``jit = true``: the path freefloat took until now, a
   blocking compile of the node derivatives to C before the first solve, then a straight-line
@@ -21,6 +21,9 @@ under three variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``vm``: ``guess = "linear"``, ``jit = false``: CasADi's virtual machine throughout;
 * ``min-jerk``: ``guess = "min-jerk"``, ``jit = "auto"``: the guess consistent with the
   dynamics (minimum-jerk joint path, inverse-dynamics torques, attitude from momentum);
+* ``check``: ``after`` with ``[method] bounds_between_nodes = "check"`` (the default of
+  :func:`freefloat.solve`; the spatial examples set ``"impose"``, so ``after`` imposes the
+  bounds between the nodes where a mesh passed them);
 
 and two states of the compile cache (``FREEFLOAT_CACHE_DIR``, a fresh temporary folder per case
 and variant): ``cold`` (empty) and ``warm`` (the same folder again, after the cold run and after
@@ -95,6 +98,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "after": {"guess": "linear", "jit": "auto"},
     "vm": {"guess": "linear", "jit": False},
     "min-jerk": {"guess": "min-jerk", "jit": "auto"},
+    "check": {"guess": "linear", "jit": "auto", "bounds_between_nodes": "check"},
 }
 CACHES = ("cold", "warm")
 QUICK_CASES = ("iiwa", "ur5")
@@ -134,6 +138,8 @@ def variant_config(source: Path, variant: str) -> dict[str, Any]:
     keys = VARIANTS[variant]
     data.setdefault("task", {})["guess"] = keys["guess"]
     data.setdefault("method", {})["jit"] = keys["jit"]
+    if "bounds_between_nodes" in keys:
+        data["method"]["bounds_between_nodes"] = keys["bounds_between_nodes"]
     robot = data.get("robot", {})
     if "urdf" in robot and not Path(robot["urdf"]).is_absolute():
         # The config is written elsewhere; a relative URDF path is relative to its own file.
@@ -308,7 +314,8 @@ def markdown(report: dict[str, Any]) -> str:
         'Variants: `before` = `guess = "linear"`, `jit = true` (blocking compile, then '
         'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (compile in the '
         'background, solve in the virtual machine meanwhile); `vm` = `guess = "linear"`, '
-        '`jit = false`; `min-jerk` = `guess = "min-jerk"`, `jit = "auto"`. '
+        '`jit = false`; `min-jerk` = `guess = "min-jerk"`, `jit = "auto"`; `check` = `after` '
+        'with `bounds_between_nodes = "check"` (the examples set `"impose"`). '
         "Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
         "after the cold run and its compiles. "
         + (
@@ -348,14 +355,15 @@ def markdown(report: dict[str, Any]) -> str:
             "|J(after)|: the variants should reach the same optimum; a large value is a "
             "different local optimum.",
             "",
-            "| case | cache | before / after | vm / after | min-jerk / after | "
+            "| case | cache | before / after | vm / after | min-jerk / after | check / after | "
             "max \\|J - J(after)\\| / \\|J(after)\\| |",
-            "|---|---|---:|---:|---:|---:|",
+            "|---|---|---:|---:|---:|---:|---:|",
         ]
         for r in ratios:
             lines.append(
                 f"| {r['case']} | {r['cache']} | {fmt(r['before'], '.2f')} | "
                 f"{fmt(r['vm'], '.2f')} | {fmt(r['min-jerk'], '.2f')} | "
+                f"{fmt(r['check'], '.2f')} | "
                 f"{fmt(r['objective_spread'], '.1e')} |"
             )
     if report.get("fills"):
@@ -382,7 +390,7 @@ def ratio_rows(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
             continue
         row: dict[str, Any] = {"case": case, "cache": cache, "objective_spread": None}
         spreads = []
-        for variant in ("before", "vm", "min-jerk"):
+        for variant in ("before", "vm", "min-jerk", "check"):
             row[variant] = None
             other = by_key.get((case, variant, cache))
             if other is None:

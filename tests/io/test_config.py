@@ -119,6 +119,12 @@ MISTAKES = [
         ["expected an integer in [1, 256]", "got 0"],
     ),
     (
+        "bounds-between-nodes-unknown",
+        BASE + "[method]\nbounds_between_nodes = 'always'\n",
+        "method.bounds_between_nodes",
+        ["'always'", "check", "impose"],
+    ),
+    (
         "derivatives-unknown",
         BASE + "[method]\nderivatives = 'exact'\n",
         "method.derivatives",
@@ -483,6 +489,16 @@ def test_derivative_keys_reach_the_solver(tmp_path):
     assert setup.derivatives == ff.Derivatives(method="graph", jit=False, threads=2)
     path.write_text(BASE)
     assert build_setup(load_config(path)).derivatives == ff.Derivatives(jit="auto")
+
+
+def test_bounds_between_nodes_reach_the_setup(tmp_path):
+    from freefloat.io.build import build_setup
+
+    path = tmp_path / "c.toml"
+    path.write_text(BASE)
+    assert build_setup(load_config(path)).bounds_between_nodes == "check"
+    path.write_text(BASE + "[method]\nbounds_between_nodes = 'impose'\n")
+    assert build_setup(load_config(path)).bounds_between_nodes == "impose"
 
 
 @pytest.mark.parametrize(

@@ -32,6 +32,7 @@ class SolveSetup:
     ipopt: dict[str, Any]
     warm_start: bool
     derivatives: Derivatives = field(default_factory=Derivatives)
+    bounds_between_nodes: str = "check"
 
 
 def _reraise(config: Config, section: str, error: FreefloatError) -> ConfigError:
@@ -316,7 +317,16 @@ def build_setup(config: Config) -> SolveSetup:
     except FreefloatError as error:
         raise _reraise(config, "method", error) from None
     _check_ipopt(config)
-    return SolveSetup(scheme, refiner, mesh, limits, dict(config.ipopt), m.warm_start, derivatives)
+    return SolveSetup(
+        scheme,
+        refiner,
+        mesh,
+        limits,
+        dict(config.ipopt),
+        m.warm_start,
+        derivatives,
+        m.bounds_between_nodes,
+    )
 
 
 def _check_ipopt(config: Config) -> None:

@@ -21,16 +21,22 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [task.weights]     time, effort, base              (alpha, beta, gamma of the paper)
     [task.end_effector] frame, position, orientation ([[task.end_effector]]: several targets)
     [task] capture     q0, qd0, frame, tf, t0, the bounds, base_attitude0, momentum |
-                       initial_base_twist, approach_axis, keep_out, keep_out_frames, max_joints;
+                       initial_base_twist, approach_axis, keep_out, keep_out_frames, max_joints,
+                       orientation ("axis" | "full", default "axis": "full" also fixes the
+                       roll about the grasp axis), roll_axis (end-effector frame) and
+                       grasp_roll_axis (target body frame), the two axes that meet at
+                       capture with orientation = "full";
                        [task.weights] time, effort, base, attitude; [task.tolerances]
                        position, velocity, axis, angular_velocity (docs/capture.md)
     [task.detumble]    (capture only) duration, torque_bounds, max_grasp_force,
                        max_grasp_torque; [task.detumble.weights] time, effort: the detumble
-                       phase after the capture (planar robots; docs/capture.md)
+                       phase after the capture (planar robots, or spatial ones with
+                       orientation = "full"; docs/capture.md)
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
-                       default "auto"), threads
+                       default "auto"), threads, bounds_between_nodes ("check" |
+                       "impose", docs/refinement.md)
     [method.initial_mesh] intervals, degree
     [method.options]   refiner options (e.g. r_max)
     [ipopt]            IPOPT options (numbers and named values; none that names a file)
@@ -159,6 +165,7 @@ _METHOD_KEYS = (
     "derivatives",
     "jit",
     "threads",
+    "bounds_between_nodes",
 )
 _MESH_KEYS = ("intervals", "degree")
 _OUTPUT_KEYS = ("directory", "figures", "animation")
@@ -198,6 +205,7 @@ class MethodConfig:
     derivatives: str = "nodes"
     jit: bool | str = "auto"
     threads: int = 1
+    bounds_between_nodes: str = "check"
 
 
 @dataclass(frozen=True)
@@ -1066,6 +1074,10 @@ class _Reader:
             values["jit"] = jit
         if "threads" in table:
             values["threads"] = self.integer(table["threads"], "method.threads", 1, 256)
+        if "bounds_between_nodes" in table:
+            values["bounds_between_nodes"] = self.string(
+                table["bounds_between_nodes"], "method.bounds_between_nodes", ("check", "impose")
+            )
         options = self.table(table, "options", optional=True, prefix="method.")
         # Keys that [method] itself sets: passed on as refiner options they would collide
         # with get_refiner's own arguments (a TypeError "got multiple values").

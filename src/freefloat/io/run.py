@@ -138,6 +138,7 @@ def run_config(
             derivatives=setup.derivatives,
             verbose=verbose,
             callback=report,
+            bounds_between_nodes=setup.bounds_between_nodes,
         )
     if interrupted and result.status is not Status.SOLVED:
         result = dataclasses.replace(
