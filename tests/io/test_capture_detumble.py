@@ -331,3 +331,75 @@ def test_the_detumble_phase_has_its_own_data_files(run, tmp_path):
     assert [p["phase"] for p in saved["phases"]] == ["capture", "detumble"]
     assert saved["phase"] == "capture"  # the first phase stays at the top level
     assert saved["phases"][1]["states"] == detumble.states.tolist()
+
+
+# -- a spatial capture, then detumble (config only; solved in tests/planning) -------------------
+
+SPATIAL = EXAMPLE.parents[1] / "benchmarks" / "configs" / "satellite_iiwa14_capture_detumble.toml"
+
+
+def test_spatial_example_builds_a_full_orientation_capture_and_detumble():
+    config = load_config(SPATIAL)
+    assert config.task["orientation"] == "full"
+    assert config.task["roll_axis"] == [1.0, 0.0, 0.0]
+    np.testing.assert_allclose(
+        config.task["grasp_roll_axis"], [math.cos(2.2529), math.sin(2.2529), 0.0], atol=1e-15
+    )
+    task = build_task(config, build_robot(config))
+    assert isinstance(task, Capture) and task.orientation == "full"
+    relative = task.grasp_rotation
+    assert relative is not None
+    np.testing.assert_allclose(relative @ [0.0, 0.0, 1.0], task.target.grasp_axis, atol=1e-15)
+    np.testing.assert_allclose(
+        relative @ [1.0, 0.0, 0.0], [math.cos(2.2529), math.sin(2.2529), 0.0], atol=1e-15
+    )
+    plan = task.detumble
+    assert isinstance(plan, CaptureAndDetumble) and plan.spatial
+    problem = problem_of(task)
+    capture, detumble = problem.phases
+    assert [c.name for c in capture.boundary_constraints][-2:] == [
+        "capture_roll",
+        "capture_roll_sign",
+    ]
+    # The detumble carries q, qd and the base quaternion; the capture also the target's 7.
+    assert len(capture.states) == 2 * 7 + 4 + 7 and len(detumble.states) == 2 * 7 + 4
+    assert detumble.state_names == capture.state_names[: 2 * 7 + 4]
+    assert plan.stack_momentum.shape == (6,)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "fragments"),
+    [
+        (
+            '\norientation = "full"',
+            '\norientation = "roll"',
+            "task.orientation",
+            ["'roll'", "full"],
+        ),
+        (
+            "\nroll_axis = [1, 0, 0]",
+            "\nroll_axis = [0, 0, 1]",
+            "task: roll_axis",
+            ["normal to [0.0, 0.0, 1.0]", "Fix:"],
+        ),
+        (
+            '\norientation = "full"',
+            '\norientation = "axis"',
+            "task: roll_axis",
+            ['orientation = "full"', "Fix:"],
+        ),
+    ],
+)
+def test_spatial_orientation_mistakes_name_file_and_key(old, new, key, fragments):
+    text = SPATIAL.read_text(encoding="utf-8")
+    changed = text.replace(old, new, 1)
+    assert changed != text
+    with pytest.raises(ConfigError) as caught:
+        config = parse_config(changed, "spatial.toml")
+        build_task(config, build_robot(config))
+    message = str(caught.value)
+    # The parser names file:task.<key>; the task's own checks file:task: <key> (as every
+    # capture task's message).
+    assert message.startswith(f"spatial.toml:{key}:"), message
+    for fragment in fragments:
+        assert fragment in message, message

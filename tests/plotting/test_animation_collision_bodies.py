@@ -113,16 +113,21 @@ def test_outlines_follow_the_robot_and_the_target(solved, tmp_path, monkeypatch)
         np.testing.assert_allclose(np.mean(box[:4], axis=0), centre, atol=1e-9)
 
 
-def test_spatial_captures_refuse_collision_bodies():
+def test_spatial_captures_take_collision_bodies():
     robot = ff.robots.get("satellite_iiwa14")
     target = TargetBody(mass=250.0, inertia=[40.0, 55.0, 70.0], position=[1.5, 0.0, 0.5])
-    with pytest.raises(ProblemDefinitionError, match="collision_bodies"):
-        Capture(
-            robot,
-            target,
-            q0=np.zeros(robot.n_joints),
-            collision_bodies=[CollisionBody("bus", Box((1, 1, 1)), frame=robot.body_names[0])],
-        )
+    task = Capture(
+        robot,
+        target,
+        q0=np.zeros(robot.n_joints),
+        collision_bodies=[
+            CollisionBody("bus", Box((1, 1, 1)), frame=robot.body_names[0]),
+            target_collision_body(target, spatial=True),
+        ],
+        collision_margin=0.05,
+    )
+    names = [c.name for c in task.phase().path_constraints]
+    assert any(name.startswith("collision_") for name in names), names
 
 
 def test_target_collision_body_checks_its_arguments():

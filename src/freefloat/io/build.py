@@ -160,6 +160,9 @@ CAPTURE_KEYS = (
     "keep_out",
     "keep_out_frames",
     "max_joints",
+    "orientation",
+    "roll_axis",
+    "grasp_roll_axis",
 )
 """``[task]`` keys a capture task takes as they are (besides ``q0``, ``tf``, the bounds, the
 ``weights`` and ``tolerances`` tables)."""
@@ -176,7 +179,8 @@ def build_capture(config: Config, robot: FreeFloatingRobot) -> Capture:
 
     ``[task]`` keys: ``q0`` (required), ``qd0``, ``frame``, ``tf``, ``t0``, the three bounds,
     ``base_attitude0``, ``momentum`` | ``initial_base_twist``, ``approach_axis``,
-    ``keep_out``, ``keep_out_frames``, ``max_joints``; ``[task.weights]`` ``time``, ``effort``,
+    ``keep_out``, ``keep_out_frames``, ``max_joints``, ``orientation`` (``"axis"`` |
+    ``"full"``), ``roll_axis``, ``grasp_roll_axis``; ``[task.weights]`` ``time``, ``effort``,
     ``base``, ``attitude``; ``[task.tolerances]`` ``position``, ``velocity``, ``axis``,
     ``angular_velocity``.
     """

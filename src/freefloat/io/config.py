@@ -145,7 +145,11 @@ _CAPTURE_KEYS = (
     "keep_out_frames",
     "max_joints",
     "detumble",
+    "orientation",
+    "roll_axis",
+    "grasp_roll_axis",
 )
+_CAPTURE_ORIENTATIONS = ("axis", "full")
 _CAPTURE_WEIGHT_KEYS = ("time", "effort", "base", "attitude")
 _CAPTURE_TOLERANCE_KEYS = ("position", "velocity", "axis", "angular_velocity")
 _DETUMBLE_KEYS = ("duration", "weights", "torque_bounds", "max_grasp_force", "max_grasp_torque")
@@ -895,9 +899,13 @@ class _Reader:
             raise self.fail(
                 "task.q0", "the initial joint positions", "<missing>", "add q0 = [...]."
             )
-        for key in ("q0", "qd0", "base_attitude0", "approach_axis"):
+        for key in ("q0", "qd0", "base_attitude0", "approach_axis", "roll_axis", "grasp_roll_axis"):
             if key in table:
                 out[key] = self.vector(table[key], f"task.{key}")
+        if "orientation" in table:
+            out["orientation"] = self.string(
+                table["orientation"], "task.orientation", _CAPTURE_ORIENTATIONS
+            )
         for key in ("momentum", "initial_base_twist"):
             if key in table:
                 out[key] = self.vector(table[key], f"task.{key}")

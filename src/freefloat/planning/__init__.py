@@ -6,8 +6,14 @@ from freefloat.planning.capture import (
     CaptureTolerances,
     CaptureWeights,
     capture_report,
+    target_collision_body,
 )
-from freefloat.planning.detumble import CaptureAndDetumble, DetumbleWeights
+from freefloat.planning.detumble import (
+    CaptureAndDetumble,
+    DetumbleReport,
+    DetumbleWeights,
+    detumble_report,
+)
 from freefloat.planning.point_to_point import (
     CostTerms,
     EndEffectorTarget,
@@ -22,9 +28,12 @@ __all__ = [
     "CaptureTolerances",
     "CaptureWeights",
     "CostTerms",
+    "DetumbleReport",
     "DetumbleWeights",
     "EndEffectorTarget",
     "PointToPoint",
     "Weights",
     "capture_report",
+    "detumble_report",
+    "target_collision_body",
 ]

@@ -28,6 +28,11 @@ world position and orientation: CasADi's directional derivative (``jtimes``) of 
 derivative under the momentum and the system CoM drifting at ``p / M``; the angular velocity is
 the vee of ``R_dot R^T``. Nothing is linearised.
 
+With ``orientation="full"`` (spatial) the end effector's roll about the grasp axis is fixed too
+(two more conditions): its rotation at capture is the target's times the constant
+:attr:`Capture.grasp_rotation`, so that the stack of a detumble phase
+(:class:`~freefloat.planning.CaptureAndDetumble`) is known before solving.
+
 The world frame is the chaser's inertial frame of :class:`PointToPoint`: its origin is the system
 CoM of the chaser at ``t0`` (the robot's planar ``x``-``y`` plane for a planar robot); the target's
 position, velocity and attitude are given in it.
@@ -80,7 +85,14 @@ CAPTURE_CONSTRAINTS = (
     "capture_angular_velocity",
 )
 """Names of the boundary constraints a :class:`Capture` puts at ``tf`` (what an infeasible
-solve's message names)."""
+solve's message names); :data:`ROLL_CONSTRAINTS` follow them with ``orientation="full"``."""
+
+ROLL_CONSTRAINTS = ("capture_roll", "capture_roll_sign")
+"""The two more boundary constraints of a spatial :class:`Capture` with ``orientation="full"``:
+the roll about the grasp axis (``sin``, an equality) and its sign (``cos >= 0``)."""
+
+ORIENTATIONS = ("axis", "full")
+"""What a capture fixes of the end effector's rotation: the grasp axis only, or all of it."""
 
 _PLANAR_RTOL = 1e-12  # how far from the plane a planar target may be (rounding)
 
@@ -152,7 +164,8 @@ class CaptureTolerances:
         Their velocity difference, each axis, m/s.
     axis : float
         Components of the end-effector approach axis across the grasp axis (unit-free; ``sin``
-        of the misalignment angle in the plane).
+        of the misalignment angle in the plane), and with ``orientation="full"`` the roll row
+        (``sin`` of the roll error about the grasp axis).
     angular_velocity : float
         End-effector minus target angular velocity, each axis, rad/s.
     """
@@ -196,10 +209,16 @@ class CaptureFunctions:
         ``(tf[1], xt[0|7]) -> (position, velocity, axis, omega, across)``: the grapple frame at
         ``tf`` in the same layout (``across``: the unit vectors normal to the grasp axis, one
         column each: 1 planar, 2 spatial); ``xt`` the target states (spatial only).
+    roll : Function or None
+        Spatial: ``(q[n], attitude[4], tf[1], xt[7]) -> (roll[3], grasp_roll[3],
+        grasp_roll_across[3])``, the end effector's roll axis (:attr:`Capture.roll_reference`),
+        the target's grasp roll axis (:attr:`Capture.grasp_roll_reference`) and the grasp axis
+        cross it, world axes: what the roll rows of ``orientation="full"`` read. None planar.
     """
 
     end_effector: ca.Function
     grapple: ca.Function
+    roll: ca.Function | None = None
 
 
 @dataclass(frozen=True)
@@ -260,9 +279,10 @@ class Capture:
     max_joints : int
         As in :class:`~freefloat.planning.PointToPoint`.
     collision_bodies : sequence of CollisionBody, optional
-        Planar robots: shapes on the robot's frames (the bus box, link capsules:
+        Shapes on the robot's frames (the bus box, link capsules:
         :func:`freefloat.robots.collision_geometry.frame_capsules`), world obstacles and the
-        target (:func:`target_collision_body`), kept ``collision_margin`` apart along the
+        target (:func:`target_collision_body`; ``spatial=True`` for a spatial robot, whose
+        state carries the target's attitude last), kept ``collision_margin`` apart along the
         approach by :func:`freefloat.planning.collision.collision_constraints` (path
         constraints ``collision_<a>_<b>``). The animation draws them. Default none.
     collision_margin : float
@@ -271,6 +291,24 @@ class Capture:
         The pairs checked; default those of ``collision_constraints`` (links against the bus,
         non-adjacent links, every robot body against every world body). Leave the grasping
         link against the target out: it touches the target at capture.
+    orientation : {"axis", "full"}
+        What the capture fixes of the end effector's rotation. ``"axis"`` (default): the
+        approach axis along the grasp axis, the roll about it free (a spatial capture then
+        leaves the target's orientation relative to the end effector to the solve).
+        ``"full"``: also the roll, so that ``R_ee(tf) = R_T(tf) R_rel`` with the constant
+        :attr:`grasp_rotation` ``R_rel``: the end effector's ``roll_axis`` lies along the
+        target's ``grasp_roll_axis`` (two more conditions, ``capture_roll`` and
+        ``capture_roll_sign``); needed by a spatial :class:`~freefloat.planning.CaptureAndDetumble`.
+        A planar capture's alignment fixes the whole rotation already: ``"full"`` adds nothing.
+    roll_axis : sequence of float, optional
+        Spatial, ``orientation="full"``: unit vector in the end-effector frame, normal to the
+        approach axis. Default: the first of two fixed normals of the approach axis (``x`` for
+        the default approach ``z``).
+    grasp_roll_axis : sequence of float, optional
+        Spatial, ``orientation="full"``: unit vector in the target's body frame, normal to its
+        grasp axis, that the end effector's ``roll_axis`` meets at capture. Default: the first
+        of two fixed normals of the grasp axis (``y`` for the grasp axis ``z``; see
+        :attr:`grasp_roll_reference`).
 
     Notes
     -----
@@ -317,6 +355,9 @@ class Capture:
     collision_bodies: Sequence[CollisionBody] = ()
     collision_margin: float = 0.0
     collision_pairs: Sequence[Sequence[str]] | None = None
+    orientation: str = "axis"
+    roll_axis: ArrayLike | None = None
+    grasp_roll_axis: ArrayLike | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.target, TargetBody):
@@ -396,17 +437,7 @@ class Capture:
         if robot.planar:
             self._check_planar_target()
         self._keep_out()  # validated now
-        if self.collision_bodies and not robot.planar:
-            raise ProblemDefinitionError(
-                describe(
-                    "task: collision_bodies",
-                    "collision bodies on a planar capture (the collision rows read the state "
-                    "[q, qd, attitude]; a spatial capture's state also carries the target's "
-                    "attitude)",
-                    f"{len(self.collision_bodies)} bodies on a spatial robot",
-                    "use keep_out for a spatial capture, or a planar robot.",
-                )
-            )
+        self._check_orientation()
 
     # -- what the outputs read (the interface of PointToPoint) -----------------------------------
 
@@ -487,6 +518,98 @@ class Capture:
                 )
         return axis
 
+    def _check_orientation(self) -> None:
+        if self.orientation not in ORIENTATIONS:
+            raise ProblemDefinitionError(
+                describe(
+                    "task: orientation",
+                    f"one of {list(ORIENTATIONS)}",
+                    repr(self.orientation),
+                    '"full" to fix the roll about the grasp axis too.',
+                )
+            )
+        for key in ("roll_axis", "grasp_roll_axis"):
+            if getattr(self, key) is None:
+                continue
+            if self.orientation != "full" or self.robot.planar:
+                raise ProblemDefinitionError(
+                    describe(
+                        f"task: {key}",
+                        'a roll axis only on a spatial capture with orientation = "full"',
+                        f"{key} with orientation = {self.orientation!r}"
+                        + (" on a planar robot" if self.robot.planar else ""),
+                        'set orientation = "full" (spatial robot), or remove the key.',
+                    )
+                )
+        if self.orientation == "full" and not self.robot.planar:
+            self.roll_reference  # noqa: B018 - validated now
+            self.grasp_roll_reference  # noqa: B018
+
+    @property
+    def full_orientation(self) -> bool:
+        """True when the capture fixes the end effector's whole rotation relative to the target
+        (spatial with ``orientation="full"``; planar always: the alignment fixes it)."""
+        return self.robot.planar or self.orientation == "full"
+
+    def _roll(self, key: str, axis: np.ndarray, where: str) -> np.ndarray:
+        value = getattr(self, key)
+        if value is None:
+            return _normals(axis)[:, 0]
+        roll = _floats(value, f"task: {key}", "a unit vector")
+        if (
+            roll.shape != (3,)
+            or not math.isclose(float(np.linalg.norm(roll)), 1.0, rel_tol=1e-9)
+            or abs(float(roll @ axis)) > 1e-9
+        ):
+            raise ProblemDefinitionError(
+                describe(
+                    f"task: {key}",
+                    f"a unit vector of 3 components in {where}, normal to {axis.tolist()}",
+                    roll.tolist(),
+                    "e.g. a unit vector with zero component along that axis.",
+                )
+            )
+        return roll
+
+    @property
+    def roll_reference(self) -> np.ndarray:
+        """The end effector's unit roll axis (3,), its own frame (spatial)."""
+        return self._roll("roll_axis", self.approach, f"the frame '{self.frame}' (across approach)")
+
+    @property
+    def grasp_roll_reference(self) -> np.ndarray:
+        """The target's unit grasp roll axis (3,), body frame, normal to the grasp axis
+        (spatial)."""
+        return self._roll(
+            "grasp_roll_axis",
+            np.asarray(self.target.grasp_axis, dtype=float),
+            "the target's body frame (across grasp_axis)",
+        )
+
+    @property
+    def grasp_rotation(self) -> np.ndarray | None:
+        """``R_rel`` (3, 3): the end effector's rotation in the target's body axes at capture,
+        ``R_ee(tf) = R_T(tf) R_rel``; None when the capture leaves the roll free (spatial,
+        ``orientation="axis"``).
+
+        Spatial: ``R_rel = [a, b_T, a x b_T] [u, b_ee, u x b_ee]^T`` with ``u``, ``b_ee`` the
+        approach and roll axes (end-effector frame) and ``a``, ``b_T`` the grasp axis and the
+        grasp roll axis (body frame): ``R_rel u = a`` and ``R_rel b_ee = b_T``. Planar: the
+        rotation about ``z`` by ``angle(a) - angle(u)``.
+        """
+        if self.robot.planar:
+            a, u = np.asarray(self.target.grasp_axis), self.approach
+            d = math.atan2(a[1], a[0]) - math.atan2(u[1], u[0])
+            c, s = math.cos(d), math.sin(d)
+            return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        if self.orientation != "full":
+            return None
+        u, b_ee = self.approach, self.roll_reference
+        a, b_t = np.asarray(self.target.grasp_axis, dtype=float), self.grasp_roll_reference
+        ee = np.column_stack([u, b_ee, np.cross(u, b_ee)])
+        body = np.column_stack([a, b_t, np.cross(a, b_t)])
+        return body @ ee.T
+
     def _check_planar_target(self) -> None:
         target = self.target
         checks = (
@@ -561,7 +684,11 @@ class Capture:
         """The end-effector and grapple Functions (built once)."""
         built = self.__dict__.get("_functions")
         if built is None:
-            built = CaptureFunctions(self._end_effector_function(), self._grapple_function())
+            built = CaptureFunctions(
+                self._end_effector_function(),
+                self._grapple_function(),
+                None if self.robot.planar else self._roll_function(),
+            )
             self.__dict__["_functions"] = built
         return built
 
@@ -601,6 +728,29 @@ class Capture:
             [ca.cse(e) for e in (position, velocity, axis, omega)],
             ["q", "qd", "attitude", "s"],
             ["position", "velocity", "axis", "omega"],
+        )
+
+    def _roll_function(self) -> ca.Function:
+        from freefloat.models.quaternion import quaternion_to_rotation
+
+        robot, n = self.robot, self.n_joints
+        q, att = ca.SX.sym("q", n), ca.SX.sym("attitude", 4)
+        tf, xt = ca.SX.sym("tf"), ca.SX.sym("xt", 7)
+        orientation = robot.functions.frame_orientation(self.frame)(q, _unit_attitude(att, False))
+        roll = ca.mtimes(orientation, ca.DM(self.roll_reference))
+        rotation = quaternion_to_rotation(xt[0:4])
+        grasp, b_t = np.asarray(self.target.grasp_axis, dtype=float), self.grasp_roll_reference
+        outputs = (
+            roll,
+            ca.mtimes(rotation, ca.DM(b_t)),
+            ca.mtimes(rotation, ca.DM(np.cross(grasp, b_t))),
+        )
+        return ca.Function(
+            f"{self.name}_roll",
+            [q, att, tf, xt],
+            [ca.cse(ca.SX(e)) for e in outputs],
+            ["q", "attitude", "tf", "xt"],
+            ["roll", "grasp_roll", "grasp_roll_across"],
         )
 
     def _grapple_function(self) -> ca.Function:
@@ -819,6 +969,29 @@ class Capture:
             ee, g = frames(t0, xf, tf)
             return ee[3] - g[3]
 
+        # With the approach axis on the grasp axis, the rotation left is a roll phi about it:
+        # the end effector's roll axis has the component sin(phi) along a_g x b_T and cos(phi)
+        # along b_T. The sine row has a unit gradient in phi at the solution (as the alignment
+        # rows), the cosine's sign picks phi = 0 over phi = pi.
+        def rolls_at(xf, tf):
+            assert functions.roll is not None  # spatial
+            attitude = xf[2 * n : 2 * n + k_att]
+            return functions.roll(xf[0:n], attitude, tf, xf[2 * n + k_att :])
+
+        def roll(t0, x0, tf, xf, p):
+            b_ee, _, b_across = rolls_at(xf, tf)
+            return ca.dot(b_ee, b_across)
+
+        def roll_sign(t0, x0, tf, xf, p):
+            b_ee, b_g, _ = rolls_at(xf, tf)
+            return ca.dot(b_ee, b_g)
+
+        rolls = []
+        if self.orientation == "full" and not robot.planar:
+            rolls = [
+                BoundaryConstraint("capture_roll", roll, tol.bounds("axis")),
+                BoundaryConstraint("capture_roll_sign", roll_sign, (0.0, math.inf)),
+            ]
         return [
             BoundaryConstraint("capture_position", position, tol.bounds("position")),
             BoundaryConstraint("capture_velocity", velocity, tol.bounds("velocity")),
@@ -827,6 +1000,7 @@ class Capture:
             BoundaryConstraint(
                 "capture_angular_velocity", angular_velocity, tol.bounds("angular_velocity")
             ),
+            *rolls,
         ]
 
     def _collision_constraints(self, q0: np.ndarray, att0: np.ndarray) -> list[PathConstraint]:
@@ -834,6 +1008,10 @@ class Capture:
             return []
         from freefloat.planning.collision import collision_constraints
 
+        extra = None
+        if self.target_states:
+            xt0 = self.target_initial()
+            extra = np.concatenate([xt0[3:7], xt0[10:13]])
         return collision_constraints(
             self.robot,
             list(self.collision_bodies),
@@ -844,6 +1022,7 @@ class Capture:
             pairs=self.collision_pairs,
             com_velocity=self.com_velocity,
             t0=self.t0,
+            extra_states0=extra,
         )
 
     def _keep_out_constraints(self) -> list[PathConstraint]:
@@ -919,14 +1098,24 @@ class Capture:
         robot = self.robot
         f = robot.functions
         frame_position = f.frame_position(self.frame)
-        grapple = self.target.state_at(tf).grapple_position[: robot.position_dim]
+        state = self.target.state_at(tf)
+        grapple = state.grapple_position[: robot.position_dim]
         com = self.com_velocity * (tf - self.t0)
         lo, hi = self._base._bounds(self.joint_bounds, "joint_bounds")
+        relative = None if robot.planar else self.grasp_rotation
+        # A full-orientation capture also aims the guess's end-effector rotation at the grapple
+        # frame's (R_T R_rel), at the base attitude of q0: a start the roll rows can reach.
+        wanted = None if relative is None else state.rotation @ relative
+        frame_orientation = f.frame_orientation(self.frame)
 
         def residual(q: np.ndarray) -> np.ndarray:
             base_at = f.base_position(q, att0, com)
             miss = np.asarray(frame_position(q, base_at, att0)).ravel() - grapple
-            return np.concatenate([miss, 1e-3 * (q - q0)])
+            parts = [miss, 1e-3 * (q - q0)]
+            if wanted is not None:
+                turn = np.asarray(frame_orientation(q, att0)) - wanted
+                parts.append(0.3 * turn.ravel())
+            return np.concatenate(parts)
 
         start = np.clip(q0, lo + 1e-9, hi - 1e-9)
         fit = least_squares(residual, start, bounds=(lo, hi), xtol=1e-10, max_nfev=200)
@@ -955,7 +1144,12 @@ class Capture:
             x[0:n], x[n : 2 * n], x[2 * n : 2 * n + k_att], t - self.t0
         )
         keys = ("position", "velocity", "axis", "omega")
-        return {key: np.asarray(v).ravel() for key, v in zip(keys, out, strict=True)}
+        found = {key: np.asarray(v).ravel() for key, v in zip(keys, out, strict=True)}
+        if not self.robot.planar:  # the roll axis (what orientation="full" aligns), world axes
+            unit = x[2 * n : 2 * n + k_att] / np.linalg.norm(x[2 * n : 2 * n + k_att])
+            rotation = self.robot.frame_orientation(x[0:n], str(self.frame), unit)
+            found["roll"] = rotation @ self.roll_reference
+        return found
 
     def clearance_along(
         self, times: np.ndarray, states: np.ndarray
@@ -998,26 +1192,39 @@ class Capture:
         in the task's layout (planar: ``x``, ``y`` and the rate about ``z``)."""
         s = self.target.state_at(t)
         k = self.robot.position_dim
-        omega = s.angular_velocity[2:] if self.robot.planar else s.angular_velocity
+        planar = self.robot.planar
+        omega = s.angular_velocity[2:] if planar else s.angular_velocity
+        roll = s.grasp_axis[:k] if planar else s.rotation @ self.grasp_roll_reference
         return {
             "position": s.grapple_position[:k],
             "velocity": s.grapple_velocity[:k],
             "axis": s.grasp_axis[:k],
             "omega": omega,
+            "roll": roll,
+            "rotation": s.rotation,
         }
 
 
 def target_collision_body(
-    target: TargetBody, *, shape: str = "sphere", size: float | None = None, name: str = "target"
+    target: TargetBody,
+    *,
+    shape: str = "sphere",
+    size: float | None = None,
+    name: str = "target",
+    spatial: bool = False,
 ) -> CollisionBody:
-    """A planar target as a world :class:`~freefloat.models.collision.CollisionBody` that
-    follows its torque-free motion (closed form: the CoM on its line, the angle at its constant
-    rate about ``z``), for :attr:`Capture.collision_bodies`.
+    """A target as a world :class:`~freefloat.models.collision.CollisionBody` that follows its
+    torque-free motion, for :attr:`Capture.collision_bodies`.
+
+    Planar (default): closed form, the CoM on its line and the angle at its constant rate about
+    ``z``. Spatial (``spatial=True``, for a spatial :class:`Capture`): the CoM on its line, the
+    rotation from the target's attitude quaternion in the capture's state (its last seven
+    entries are ``[quat_T, w_T]``; a sphere needs no rotation).
 
     Parameters
     ----------
     target : TargetBody
-        A target in the x-y plane (as a planar :class:`Capture` needs).
+        The capture's target (in the x-y plane for a planar :class:`Capture`).
     shape : {"sphere", "box"}
         A sphere about the CoM (radius ``size``, default the distance to the grapple point), or
         the uniform box of the target's mass and principal inertia (``a^2 = 6 (I_2 + I_3 - I_1)
@@ -1025,6 +1232,8 @@ def target_collision_body(
         1).
     name : str
         The body's name in constraint names. Default ``"target"``.
+    spatial : bool
+        The body of a spatial capture (rotation from the state). Default False.
     """
     if shape not in ("sphere", "box"):
         raise ProblemDefinitionError(
@@ -1046,6 +1255,17 @@ def target_collision_body(
         geometry = Box(sides * (1.0 if size is None else float(size)), rotation=axes)
     r0 = np.asarray(target.position, dtype=float)
     v = np.asarray(target.velocity, dtype=float)
+    if spatial:
+        from freefloat.models.quaternion import quaternion_to_rotation
+
+        def spatial_motion(t, x):
+            centre = ca.DM(r0) + ca.DM(v) * (t - float(target.t0))
+            if shape == "sphere":
+                return ca.DM.eye(3), centre
+            # The capture's state ends with [quat_T (4), w_T (3)] (Capture.target_states).
+            return quaternion_to_rotation(x[x.shape[0] - 7 : x.shape[0] - 3]), centre
+
+        return CollisionBody(name, geometry, motion=spatial_motion)
     w = float(np.asarray(target.angular_velocity)[2])
     e_z, n = float(target.attitude[2]), float(target.attitude[3])
     angle0, t0 = 2.0 * math.atan2(e_z, n), float(target.t0)
@@ -1073,12 +1293,17 @@ class CaptureErrors:
         Angle between the approach axis and the grasp axis, rad.
     angular_velocity : float
         ``|w_ee - w_T|``, rad/s.
+    rotation : float or None
+        With a fixed relative rotation (:attr:`Capture.grasp_rotation`, spatial
+        ``orientation="full"``): the angle of ``R_ee^T R_T R_rel``, the whole rotation error,
+        rad. None when the roll is free.
     """
 
     position: float
     velocity: float
     axis: float
     angular_velocity: float
+    rotation: float | None = None
 
 
 @dataclass(frozen=True)
@@ -1126,11 +1351,25 @@ def capture_errors(task: Capture, state: np.ndarray, t: float) -> CaptureErrors:
         sine = float(abs(a[0] * b[1] - a[1] * b[0]))
     else:
         sine = float(np.linalg.norm(np.cross(a, b)))
+    rotation = None
+    relative = task.grasp_rotation
+    if not task.robot.planar and relative is not None:
+        n, k_att = task.n_joints, task.robot.attitude_dim
+        x = np.asarray(state, dtype=float).ravel()
+        unit = x[2 * n : 2 * n + k_att] / np.linalg.norm(x[2 * n : 2 * n + k_att])
+        r_ee = task.robot.frame_orientation(x[:n], str(task.frame), unit)
+        error = r_ee.T @ g["rotation"] @ relative
+        # The angle of a rotation from its trace and its skew part (robust near 0 and pi).
+        skew = 0.5 * np.array(
+            [error[2, 1] - error[1, 2], error[0, 2] - error[2, 0], error[1, 0] - error[0, 1]]
+        )
+        rotation = float(math.atan2(np.linalg.norm(skew), 0.5 * (np.trace(error) - 1.0)))
     return CaptureErrors(
         position=float(np.linalg.norm(ee["position"] - g["position"])),
         velocity=float(np.linalg.norm(ee["velocity"] - g["velocity"])),
         axis=float(math.atan2(sine, cosine)),
         angular_velocity=float(np.linalg.norm(ee["omega"] - g["omega"])),
+        rotation=rotation,
     )
 
 
@@ -1228,6 +1467,7 @@ def _normals(axis: np.ndarray) -> np.ndarray:
 
 __all__ = [
     "CAPTURE_CONSTRAINTS",
+    "ROLL_CONSTRAINTS",
     "Capture",
     "CaptureErrors",
     "CaptureFunctions",

@@ -4,7 +4,10 @@
 (links and the bus attached to robot frames, world obstacles, a moving target) into
 :class:`~freefloat.ocp.PathConstraint` objects for the state layout of
 :class:`~freefloat.planning.PointToPoint`: ``x = [q (n), qd (n), base attitude]``, the attitude
-(planar: one angle, spatial: a quaternion) present when the task tracks it. The base position is
+(planar: one angle, spatial: a quaternion) present when the task tracks it; states after the
+attitude (a spatial :class:`~freefloat.planning.Capture` carries the target's ``[quat_T, w_T]``
+there) are passed on to the moving bodies' ``motion(t, x)`` and not read otherwise. The base
+position is
 not a state: under the task's momentum the system CoM is the origin at ``t0`` (moving at
 ``com_velocity``), and ``robot.expressions.base_position(q, attitude, com)`` places the base.
 Without the attitude in the state, only robot-robot pairs can be checked (in the base frame).
@@ -146,16 +149,19 @@ class _Scene:
 
     def tracks_attitude(self, nx: int) -> bool:
         n, robot = self.robot.n_joints, self.robot
-        if nx == 2 * n + robot.attitude_dim:
+        # More entries than [q, qd, attitude]: states after the attitude (a spatial capture's
+        # target states), which only a moving body's motion(t, x) reads.
+        if nx >= 2 * n + robot.attitude_dim:
             return True
         if nx == 2 * n:
             return False
         raise ProblemDefinitionError(
             describe(
                 "state",
-                f"{2 * n} or {2 * n + robot.attitude_dim} entries [q, qd, (base attitude)]",
+                f"{2 * n} entries [q, qd], or at least {2 * n + robot.attitude_dim} "
+                "[q, qd, base attitude, ...]",
                 f"{nx} entries",
-                "use the state of a PointToPoint task of this robot.",
+                "use the state of a PointToPoint or Capture task of this robot.",
             )
         )
 
@@ -172,7 +178,7 @@ class _Scene:
         expressions = robot.expressions
         q = x[0:n]
         if self.tracks_attitude(x.shape[0]):
-            attitude = x[2 * n :]
+            attitude = x[2 * n : 2 * n + robot.attitude_dim]
             if not robot.planar:
                 attitude = attitude / ca.norm_2(attitude)
             com = ca.DM(self.com_velocity) * (t - self.t0)
@@ -307,7 +313,9 @@ def _check_pairs(scene: _Scene, pairs: Sequence[Sequence[str]]) -> list[Pair]:
     return checked
 
 
-def _initial_state(scene: _Scene, q0: object, attitude0: object | None) -> np.ndarray:
+def _initial_state(
+    scene: _Scene, q0: object, attitude0: object | None, extra: object | None = None
+) -> np.ndarray:
     robot = scene.robot
     n = robot.n_joints
     q = np.asarray(q0, dtype=float).reshape(-1)
@@ -320,7 +328,8 @@ def _initial_state(scene: _Scene, q0: object, attitude0: object | None) -> np.nd
     if attitude0 is None:
         attitude0 = [0.0] if robot.planar else [0.0, 0.0, 0.0, 1.0]
     att = np.asarray(attitude0, dtype=float).reshape(-1)
-    return np.concatenate([q, np.zeros(n), att])
+    after = np.zeros(0) if extra is None else np.asarray(extra, dtype=float).reshape(-1)
+    return np.concatenate([q, np.zeros(n), att, after])
 
 
 def collision_constraints(
@@ -339,6 +348,7 @@ def collision_constraints(
     mu_box: float = DEFAULT_MU_BOX,
     spacing: float = DEFAULT_SPACING,
     name: str = "collision",
+    extra_states0: object | None = None,
 ) -> list[PathConstraint]:
     """Path constraints keeping every checked pair at least ``margin`` apart.
 
@@ -377,6 +387,9 @@ def collision_constraints(
         conservative error each gives.
     name : str
         Prefix of the constraint names: ``{name}_{first}_{second}``.
+    extra_states0 : array_like, optional
+        The task's states after the attitude at ``t0`` (a spatial capture: the target's
+        ``[quat_T, w_T]``), for the check at ``q0`` of bodies whose motion reads them.
 
     Returns
     -------
@@ -390,10 +403,13 @@ def collision_constraints(
         )
     given = pairs is not None
     chosen = _check_pairs(scene, pairs) if pairs is not None else scene.default_pairs()
-    x0 = _initial_state(scene, q0, attitude0 if tracks_attitude is not False else None)
+    x0 = _initial_state(
+        scene, q0, attitude0 if tracks_attitude is not False else None, extra_states0
+    )
     if tracks_attitude and x0.size == 2 * robot.n_joints:
         att = [0.0] if robot.planar else [0.0, 0.0, 0.0, 1.0]
-        x0 = np.concatenate([x0, att])
+        after = [] if extra_states0 is None else np.asarray(extra_states0, dtype=float).ravel()
+        x0 = np.concatenate([x0, att, after])
     start = _numeric_posed(scene, np.asarray(scene.numeric(x0.size)(t0, x0)).ravel())
     kept: list[Pair] = []
     close: list[str] = []

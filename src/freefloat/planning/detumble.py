@@ -1,26 +1,36 @@
 """Capture, then detumble: the target held rigidly by the end effector, the joints brought to rest.
 
-A second phase after a planar :class:`~freefloat.planning.Capture`. At capture the target
-becomes part of the end-effector link (impact-free: the capture constraints match the velocities,
-so no impulse acts): the **stack** is the chaser with its last body replaced by the union of that
-body and the target (masses added, CoMs averaged, inertias moved to the common CoM by the
-parallel-axis theorem). Its total momentum is carried across the capture exactly: the chaser's
-momentum plus the target's, about the stack's CoM,
+A second phase after a :class:`~freefloat.planning.Capture` (planar, or spatial with
+``orientation="full"``). At capture the target becomes part of the end-effector link
+(impact-free: the capture constraints match the velocities, so no impulse acts): the **stack** is
+the chaser with its grasping body replaced by the union of that body and the target (masses
+added, CoMs averaged, inertias rotated into the link frame and moved to the common CoM by the
+parallel-axis theorem; Featherstone, *Rigid Body Dynamics Algorithms*, 2008, §2.13: the spatial
+inertia of rigidly connected bodies is the sum of their spatial inertias in one frame). The
+target's pose in the link frame is known before solving: its grapple point is the end
+effector's origin and its rotation is ``R_ee R_rel^T`` (:attr:`Capture.grasp_rotation`, fixed by
+the planar alignment or by a full-orientation spatial capture).
+
+Its total momentum is carried across the capture exactly: the chaser's momentum plus the
+target's, about the stack's CoM, world axes,
 
     p_s = p_c + m_T v_T,
-    L_s = L_c + I_T w_T + (m_c m_T / M) (c_c - r_T) x (v_c - v_T),
+    L_s = L_c + R_T I_T w_T + (m_c m_T / M) (c_c - r_T) x (v_c - v_T),
 
-constant in time (the last term's derivative is ``(v_c - v_T) x (v_c - v_T) = 0``), so it is
-evaluated at ``t0`` (Virgili-Llop & Romano, Front. Robot. AI 6:14, 2019: the chaser absorbs the
-target's momentum at capture). The second phase drives the joint rates to zero under the stack's
-dynamics with that momentum, within the torque limits and a limit on the grasp wrench: the force
-and torque the end effector applies to the target, ``F = m_T a_T`` and ``tau = I_T,zz alpha``
-(the target's CoM acceleration and angular acceleration, exact second time derivatives of its
-pose through CasADi's ``jtimes``).
+(``L_c`` about the chaser's CoM ``c_c``, ``R_T I_T w_T`` the target's spin about its CoM ``r_T``,
+the last term the two CoMs' motion about the common CoM ``c_s = (m_c c_c + m_T r_T) / M``:
+``m_c (c_c - c_s) x v_c + m_T (r_T - c_s) x v_T`` with ``c_c - c_s = m_T (c_c - r_T) / M`` and
+``r_T - c_s = -m_c (c_c - r_T) / M``). Each part is constant (no external force or torque on
+either body) and so is the transfer term (its derivative is ``(v_c - v_T) x (v_c - v_T) = 0``):
+it is evaluated at ``t0``. Virgili-Llop & Romano, Front. Robot. AI 6:14, 2019, §2.4: the chaser
+absorbs the target's momentum at capture. Planar: the ``[p_x, p_y, L_z]`` components.
 
-Planar only: with a planar robot the capture alignment fixes the target's orientation relative to
-the end effector, so the stack's inertia is known before solving. A spatial capture leaves the
-roll about the grasp axis free (it would need one more capture condition).
+The second phase drives the joint rates to zero under the stack's dynamics with that momentum,
+within the torque limits and a limit on the grasp wrench: the force and torque the end effector
+applies to the target, ``F = m_T a_T`` and, about the target's CoM in world axes,
+``tau = I_w alpha + w x I_w w`` with ``I_w = R_T I_T R_T^T`` (Euler's equations in world axes;
+planar ``I_T,zz alpha``), from the target's CoM acceleration and angular acceleration, exact
+second time derivatives of its pose through CasADi's ``jtimes``.
 """
 
 from __future__ import annotations
@@ -33,6 +43,7 @@ import numpy as np
 
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat.models import Body, Frame, FreeFloatingRobot, Placement
+from freefloat.models.quaternion import quaternion_to_rotation
 from freefloat.ocp import (
     BoundaryConstraint,
     Control,
@@ -44,7 +55,7 @@ from freefloat.ocp import (
     State,
 )
 from freefloat.planning.capture import Capture
-from freefloat.planning.point_to_point import _is_real
+from freefloat.planning.point_to_point import _is_real, _unit_attitude
 
 TARGET_FRAME = "captured_target"
 """The frame of the stack at the target's CoM (axes: the target's body axes)."""
@@ -88,12 +99,14 @@ class DetumbleWeights:
 
 @dataclass(frozen=True)
 class CaptureAndDetumble:
-    """A planar capture (phase ``capture``) followed by the detumble of the stack (``detumble``).
+    """A capture (phase ``capture``) followed by the detumble of the stack (``detumble``).
 
     Parameters
     ----------
     capture : Capture
-        The approach and capture; planar robot.
+        The approach and capture: a planar robot, or a spatial one with
+        ``orientation="full"`` (the stack's inertia needs the target's rotation relative to the
+        end effector; the grasp axis alone leaves the roll about it free).
     duration : float or (float, float)
         Length of the detumble phase (s), fixed or within bounds. Default ``(0.1, 60.0)``.
     weights : DetumbleWeights
@@ -103,9 +116,17 @@ class CaptureAndDetumble:
     max_grasp_force : float, optional
         Bound on ``|F|`` (N), the force on the target. Default none.
     max_grasp_torque : float, optional
-        Bound on ``|tau|`` (N m), the torque on the target about its CoM. Default none.
+        Bound on ``|tau|`` (N m), the torque on the target about its CoM (planar: on each
+        side of ``tau_z``; spatial: on the norm). Default none.
     name : str
         Name of the second phase. Default ``"detumble"``.
+
+    Notes
+    -----
+    The stack is built at the nominal grasp (grapple point on the end-effector origin, the
+    relative rotation :attr:`Capture.grasp_rotation`): a capture with positive
+    ``tolerances.position`` or ``tolerances.axis`` holds the target within those tolerances of
+    where the stack puts it, and the momentum carried across is exact only up to them.
     """
 
     capture: Capture
@@ -126,13 +147,17 @@ class CaptureAndDetumble:
                     "build Capture(...) first.",
                 )
             )
-        if not self.capture.robot.planar:
+        if self.capture.grasp_rotation is None:
             raise ProblemDefinitionError(
                 describe(
-                    "detumble: capture",
-                    "a capture by a planar robot (the stack's inertia is then known in advance)",
-                    "a spatial robot",
-                    "plan the spatial capture alone (Capture), or fix the grasp roll first.",
+                    "detumble: capture: orientation",
+                    "a capture that fixes the target's rotation relative to the end effector "
+                    '(planar, or spatial with orientation = "full"): the stack\'s inertia '
+                    "depends on it",
+                    'a spatial capture with orientation = "axis" (the roll about the grasp '
+                    "axis left free)",
+                    'build the Capture with orientation="full" (and roll_axis, '
+                    "grasp_roll_axis as wanted).",
                 )
             )
         for key in ("max_grasp_force", "max_grasp_torque"):
@@ -195,11 +220,23 @@ class CaptureAndDetumble:
 
     @property
     def relative_angle(self) -> float:
-        """``delta``: the target's angle minus the end effector's at capture (rad), fixed by the
-        alignment ``angle(approach) = angle(grasp axis)``."""
+        """Planar: ``delta``, the end effector's angle minus the target's at capture (rad),
+        fixed by the alignment ``angle(approach) = angle(grasp axis)``; the target's axes are
+        turned by ``delta`` in the end-effector frame."""
         task = self.capture
         a, g = task.approach, np.asarray(task.target.grasp_axis)
         return math.atan2(a[1], a[0]) - math.atan2(g[1], g[0])
+
+    @property
+    def spatial(self) -> bool:
+        """True for a spatial capture (6-component momentum, quaternion attitude)."""
+        return not self.capture.robot.planar
+
+    @property
+    def n_states(self) -> int:
+        """States of the detumble phase: ``[q, qd, attitude]`` (``2n + 1`` or ``2n + 4``)."""
+        task = self.capture
+        return 2 * task.n_joints + task.robot.attitude_dim
 
     @property
     def stack(self) -> FreeFloatingRobot:
@@ -223,11 +260,11 @@ class CaptureAndDetumble:
             link_name, placement = str(task.frame), Placement()
         else:
             link_name, placement = frame.body, frame.placement
-        d = self.relative_angle
-        rot = np.array(
-            [[math.cos(d), -math.sin(d), 0.0], [math.sin(d), math.cos(d), 0.0], [0.0, 0.0, 1.0]]
-        )
-        in_link = np.asarray(placement.rotation) @ rot  # target axes in the link frame
+        # R_ee = R_T R_rel at capture, so the target's axes in the end-effector frame are
+        # R_rel^T, and in the link frame the end-effector placement's rotation times that.
+        relative = task.grasp_rotation
+        assert relative is not None  # refused on construction
+        in_link = np.asarray(placement.rotation) @ np.asarray(relative).T
         rho = np.asarray(target.grapple_point, dtype=float)
         com_t = np.asarray(placement.translation) + in_link @ (-rho)
         inertia_t = in_link @ np.asarray(target.inertia) @ in_link.T
@@ -249,7 +286,7 @@ class CaptureAndDetumble:
             bodies,
             tree.joints,
             frames,
-            planar=True,
+            planar=robot.planar,
             name=f"{robot.name}+{target.name}",
             end_effectors=robot.end_effectors,
             source=f"{robot.name} holding {target.name} (planning.detumble)",
@@ -257,28 +294,38 @@ class CaptureAndDetumble:
 
     @property
     def stack_momentum(self) -> np.ndarray:
-        """The stack's world momentum ``[p_x, p_y, L_z]`` about its CoM: chaser plus target."""
+        """The stack's world momentum about its CoM, chaser plus target: ``[p (3), L (3)]``
+        (planar ``[p_x, p_y, L_z]``), ``p_s = p_c + m_T v_T`` and ``L_s = L_c + R_T I_T w_T +
+        (m_c m_T / M) (c_c - r_T) x (v_c - v_T)`` at ``t0`` (constant; see the module)."""
         task = self.capture
         target = task.target
+        k = task.robot.position_dim
         m_c, m_t = task.robot.total_mass, float(target.mass)
         h_c = task.world_momentum
-        v_c = h_c[:2] / m_c
-        v_t = np.asarray(target.velocity)[:2]
-        r_t = np.asarray(target.position)[:2] + v_t * (task.t0 - target.t0)
-        c_c = np.zeros(2)  # the chaser's CoM at t0: the world origin
+        v_c = h_c[:k] / m_c
+        v_t = np.asarray(target.velocity)[:k]
+        r_t = np.asarray(target.position)[:k] + v_t * (task.t0 - target.t0)
+        c_c = np.zeros(k)  # the chaser's CoM at t0: the world origin
         rel, dv = c_c - r_t, v_c - v_t
-        transfer = m_c * m_t / (m_c + m_t) * (rel[0] * dv[1] - rel[1] * dv[0])
-        spin = float(target.angular_momentum[2])
-        return np.array([*(h_c[:2] + m_t * v_t), h_c[2] + spin + transfer])
+        mu = m_c * m_t / (m_c + m_t)
+        if k == 2:
+            transfer = np.array([mu * (rel[0] * dv[1] - rel[1] * dv[0])])
+            spin = np.asarray(target.angular_momentum)[2:]
+        else:
+            transfer = mu * np.cross(rel, dv)
+            spin = np.asarray(target.angular_momentum)
+        return np.concatenate([h_c[:k] + m_t * v_t, h_c[k:] + spin + transfer])
 
     @property
     def stack_com0(self) -> np.ndarray:
-        """The stack's CoM at ``t0`` (world, m); it moves at ``p_s / M``."""
+        """The stack's CoM at ``t0`` (world, m; (2,) planar, (3,) spatial); it moves at
+        ``p_s / M``."""
         task = self.capture
         target = task.target
+        k = task.robot.position_dim
         m_c, m_t = task.robot.total_mass, float(target.mass)
-        v_t = np.asarray(target.velocity)[:2]
-        r_t = np.asarray(target.position)[:2] + v_t * (task.t0 - target.t0)
+        v_t = np.asarray(target.velocity)[:k]
+        r_t = np.asarray(target.position)[:k] + v_t * (task.t0 - target.t0)
         return m_t * r_t / (m_c + m_t)
 
     # -- the problem ----------------------------------------------------------------------------
@@ -290,15 +337,32 @@ class CaptureAndDetumble:
             capture = self.capture.phase()
             built = Problem(
                 [capture, self.phase()],
-                [Linkage.continuity(capture.name, self.name)],
+                [self._linkage(capture.name)],
                 name=f"{self.capture.robot.name}: capture and detumble",
             )
             self.__dict__["_problem"] = built
         return built
 
+    def _linkage(self, before: str) -> Linkage:
+        """Time and chaser-state continuity from the capture to the detumble.
+
+        Planar: every state (the capture has no target states). Spatial: the capture's state
+        is ``[q, qd, quat, quat_T, w_T]`` (:attr:`Capture.target_states` after the chaser's);
+        the held target's pose follows from the stack's, so only the first ``2n + 4`` carry on.
+        """
+        if not self.spatial:
+            return Linkage.continuity(before, self.name)
+        nx = self.n_states
+
+        def link(tf_a, xf_a, t0_b, x0_b):
+            return ca.vertcat(t0_b - tf_a, x0_b - xf_a[0:nx])
+
+        return Linkage(f"continuity_{before}_{self.name}", before, self.name, link)
+
     def grasp_wrench(self) -> ca.Function:
-        """``(t, x[2n+1], tau[n]) -> (force[2], torque[1])``: what the end effector applies to the
-        target while detumbling (world axes, N and N m)."""
+        """``(t, x[2n+k], tau[n]) -> (force[k_p], torque[1|3])``: what the end effector applies
+        to the target while detumbling (world axes, N and N m; the torque about the target's
+        CoM)."""
         built = self.__dict__.get("_wrench")
         if built is None:
             built = self._wrench_function()
@@ -307,33 +371,47 @@ class CaptureAndDetumble:
 
     def _wrench_function(self) -> ca.Function:
         stack, n = self.stack, self.capture.n_joints
+        planar, k_att = stack.planar, stack.attitude_dim
         f = stack.functions
         h_world = ca.DM(self.stack_momentum)
-        com0, drift = ca.DM(self.stack_com0), ca.DM(self.stack_momentum[:2] / stack.total_mass)
+        com0, drift = ca.DM(self.stack_com0), ca.DM(self.stack_com_velocity)
         t0 = self.capture.t0
         t = ca.SX.sym("t")
-        x = ca.SX.sym("x", 2 * n + 1)
+        x = ca.SX.sym("x", self.n_states)
         u = ca.SX.sym("tau", n)
-        q, qd, theta = x[0:n], x[n : 2 * n], x[2 * n]
-        h = f.base_momentum(theta, h_world)
-        theta_dot = f.base_angular_velocity_with_momentum(q, qd, h)
+        q, qd, att = x[0:n], x[n : 2 * n], x[2 * n : 2 * n + k_att]
+        unit = _unit_attitude(att, planar)
+        # The same expressions as the phase's dynamics: the base's rate and qdd under p_s, L_s.
+        h = f.base_momentum(att, h_world)
+        att_dot = f.attitude_derivative(att, f.base_angular_velocity_with_momentum(q, qd, h))
         qdd = f.joint_accelerations_with_momentum(q, qd, u, h)
         position = f.frame_position(TARGET_FRAME)(
-            q, f.base_position(q, theta, com0 + drift * (t - t0)), theta
+            q, f.base_position(q, unit, com0 + drift * (t - t0)), unit
         )
-        angle = f.frame_orientation(TARGET_FRAME)(q, theta)
-        z, z_dot = ca.vertcat(q, theta, t), ca.vertcat(qd, theta_dot, 1.0)
+        orientation = f.frame_orientation(TARGET_FRAME)(q, unit)
+        z, z_dot = ca.vertcat(q, att, t), ca.vertcat(qd, att_dot, 1.0)
         velocity = ca.jtimes(position, z, z_dot)
-        omega = ca.jtimes(angle, z, z_dot)
-        zz, zz_dot = ca.vertcat(q, qd, theta, t), ca.vertcat(qd, qdd, theta_dot, 1.0)
+        if planar:
+            omega = ca.jtimes(orientation, z, z_dot)
+        else:
+            r_dot = ca.reshape(ca.jtimes(ca.vec(orientation), z, z_dot), 3, 3)
+            w = ca.mtimes(r_dot, orientation.T)  # [w]x in world axes
+            omega = 0.5 * ca.vertcat(w[2, 1] - w[1, 2], w[0, 2] - w[2, 0], w[1, 0] - w[0, 1])
+        zz, zz_dot = ca.vertcat(q, qd, att, t), ca.vertcat(qd, qdd, att_dot, 1.0)
         acceleration = ca.jtimes(velocity, zz, zz_dot)
         alpha = ca.jtimes(omega, zz, zz_dot)
         target = self.capture.target
-        inertia_zz = float(np.asarray(target.inertia)[2, 2])
+        inertia = np.asarray(target.inertia, dtype=float)
+        if planar:
+            torque = float(inertia[2, 2]) * alpha
+        else:
+            # dL_T/dt about the target's CoM, world axes: I_w alpha + w x (I_w w).
+            in_world = ca.mtimes([orientation, ca.DM(inertia), orientation.T])
+            torque = ca.mtimes(in_world, alpha) + ca.cross(omega, ca.mtimes(in_world, omega))
         return ca.Function(
             f"{self.name}_grasp_wrench",
             [t, x, u],
-            [ca.cse(float(target.mass) * acceleration), ca.cse(inertia_zz * alpha)],
+            [ca.cse(float(target.mass) * acceleration), ca.cse(torque)],
             ["t", "x", "tau"],
             ["force", "torque"],
         )
@@ -349,12 +427,19 @@ class CaptureAndDetumble:
     def _build_phase(self) -> Phase:
         task = self.capture
         stack, n = self.stack, task.n_joints
+        k_att, nx = stack.attitude_dim, self.n_states
         capture = task.phase()
         f = stack.functions
         h_world = ca.DM(self.stack_momentum)
         states = [
-            State(s.name, bounds=s.bounds, final=0.0 if n <= i < 2 * n else None)
-            for i, s in enumerate(capture.states[: 2 * n + 1])
+            State(
+                s.name,
+                bounds=s.bounds,
+                final=0.0 if n <= i < 2 * n else None,
+                scale=s.scale,
+                shift=s.shift,
+            )
+            for i, s in enumerate(capture.states[:nx])
         ]
         base = task._base
         u_lo, u_hi = base._bounds(
@@ -366,12 +451,12 @@ class CaptureAndDetumble:
         ]
 
         def dynamics(t, x, u, p):
-            q, qd, theta = x[0:n], x[n : 2 * n], x[2 * n]
-            h = f.base_momentum(theta, h_world)
+            q, qd, att = x[0:n], x[n : 2 * n], x[2 * n : 2 * n + k_att]
+            h = f.base_momentum(att, h_world)
             return ca.vertcat(
                 qd,
                 f.joint_accelerations_with_momentum(q, qd, u, h),
-                f.attitude_derivative(theta, f.base_angular_velocity_with_momentum(q, qd, h)),
+                f.attitude_derivative(att, f.base_angular_velocity_with_momentum(q, qd, h)),
             )
 
         wrench = self.grasp_wrench()
@@ -386,11 +471,20 @@ class CaptureAndDetumble:
             )
         if self.max_grasp_torque is not None:
             limit = float(self.max_grasp_torque)
-            path.append(
-                PathConstraint(
-                    "grasp_torque", lambda t, x, u, p: wrench(t, x, u)[1], (-limit, limit)
+            if self.spatial:  # the norm, squared (smooth), as for the force
+                path.append(
+                    PathConstraint(
+                        "grasp_torque",
+                        lambda t, x, u, p: ca.sumsqr(wrench(t, x, u)[1]),
+                        (0.0, limit**2),
+                    )
                 )
-            )
+            else:
+                path.append(
+                    PathConstraint(
+                        "grasp_torque", lambda t, x, u, p: wrench(t, x, u)[1], (-limit, limit)
+                    )
+                )
         d_lo, d_hi = self._duration()
         t_lo, t_hi = capture.tf
         w = self.weights
@@ -401,7 +495,7 @@ class CaptureAndDetumble:
         # The guess: from the capture guess's last state to rest, over the middle duration.
         g = capture.guess
         start_time = float(g.time[-1])
-        start = np.asarray(g.states[-1][: 2 * n + 1], dtype=float)
+        start = np.asarray(g.states[-1][:nx], dtype=float)
         rest = start.copy()
         rest[n : 2 * n] = 0.0
         length = d_lo if d_lo == d_hi else min(max(5.0, d_lo), d_hi)
@@ -429,38 +523,48 @@ class CaptureAndDetumble:
     @property
     def stack_com_velocity(self) -> np.ndarray:
         """Velocity of the stack's CoM (world, m/s): ``p_s / M``."""
-        return self.stack_momentum[:2] / self.stack.total_mass
+        k = self.capture.robot.position_dim
+        return self.stack_momentum[:k] / self.stack.total_mass
+
+    def _split(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``q, qd`` (n, m), the attitude (k, m) and its unit value from ``(m, >= 2n+k)`` rows."""
+        n, k_att = self.capture.n_joints, self.capture.robot.attitude_dim
+        x = np.atleast_2d(np.asarray(states, dtype=float))
+        q, qd = x[:, :n].T, x[:, n : 2 * n].T
+        attitude = x[:, 2 * n : 2 * n + k_att].T
+        unit = attitude if not self.spatial else attitude / np.linalg.norm(attitude, axis=0)
+        return q, qd, attitude, unit
 
     def grasp_wrench_along(
         self, times: np.ndarray, states: np.ndarray, controls: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The grasp wrench at detumble states ``(m, 2n+1)`` and torques ``(m, n)``.
+        """The grasp wrench at detumble states ``(m, 2n+k)`` and torques ``(m, n)``.
 
-        Returns the force ``(m, 2)`` (N, world axes) and the torque about the target's CoM
-        ``(m,)`` (N m): :meth:`grasp_wrench` at each row.
+        Returns the force ``(m, 2|3)`` (N, world axes) and the torque about the target's CoM,
+        ``(m,)`` planar (``tau_z``) or ``(m, 3)`` spatial (N m, world axes): :meth:`grasp_wrench`
+        at each row.
         """
         time = np.atleast_1d(np.asarray(times, dtype=float))
         m, n = time.size, self.capture.n_joints
-        x = np.asarray(states, dtype=float).reshape(m, -1)[:, : 2 * n + 1]
+        x = np.asarray(states, dtype=float).reshape(m, -1)[:, : self.n_states]
         u = np.asarray(controls, dtype=float).reshape(m, -1)[:, :n]
         force, torque = self.grasp_wrench().map(m)(time[None, :], x.T, u.T)
-        return np.asarray(force).T, np.asarray(torque).ravel()
+        torque = np.asarray(torque).T
+        return np.asarray(force).T, torque if self.spatial else torque.ravel()
 
     def stack_momentum_along(self, states: np.ndarray) -> np.ndarray:
-        """The stack's world momentum ``[p_x, p_y, L_z]`` (m, 3) along detumble states.
+        """The stack's world momentum ``(m, 6)`` (planar ``(m, 3)``) along detumble states.
 
         The base twist of the stack's reduced dynamics (under :attr:`stack_momentum`, seen in
         base axes through the attitude), then ``stack.momentum_world``: it checks that the
         simulated attitude carries the momentum's direction.
         """
-        n = self.capture.n_joints
         f = self.stack.functions
-        x = np.atleast_2d(np.asarray(states, dtype=float))
-        m = x.shape[0]
-        q, qd, theta = x[:, :n].T, x[:, n : 2 * n].T, x[:, 2 * n : 2 * n + 1].T
-        h = f.base_momentum.map(m)(theta, np.tile(self.stack_momentum[:, None], (1, m)))
+        q, qd, attitude, unit = self._split(states)
+        m = q.shape[1]
+        h = f.base_momentum.map(m)(attitude, np.tile(self.stack_momentum[:, None], (1, m)))
         twist = f.base_twist_with_momentum.map(m)(q, qd, h)
-        return np.asarray(f.momentum_world.map(m)(q, qd, twist, theta)).T
+        return np.asarray(f.momentum_world.map(m)(q, qd, twist, unit)).T
 
     def momentum_at_capture(self, state: np.ndarray) -> np.ndarray:
         """The stack's world momentum just after capture, from the chaser's state just before.
@@ -470,80 +574,111 @@ class CaptureAndDetumble:
         by an end effector that moves as the chaser's did. Equal to :attr:`stack_momentum` when
         the capture is impact-free (the end effector moves with the grapple point).
         """
-        task, n = self.capture, self.capture.n_joints
+        task = self.capture
         robot = task.robot
-        x = np.asarray(state, dtype=float).ravel()
-        q, qd, theta = x[:n], x[n : 2 * n], x[2 * n : 2 * n + 1]
-        twist = robot.base_twist(q, qd, momentum=robot.base_momentum(theta, task.world_momentum))
-        return np.asarray(self.stack.momentum_world(q, qd, twist, theta), dtype=float).ravel()
+        q, qd, attitude, unit = (v[:, 0] for v in self._split(state))
+        twist = robot.base_twist(q, qd, momentum=robot.base_momentum(attitude, task.world_momentum))
+        return np.asarray(self.stack.momentum_world(q, qd, twist, unit), dtype=float).ravel()
 
     def system_momentum_along(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
-        """Chaser plus target world momentum ``[p_x, p_y, L_z]`` (m, 3) along capture states.
+        """Chaser plus target world momentum ``(m, 6)`` (planar ``[p_x, p_y, L_z]``, ``(m, 3)``)
+        along capture states.
 
         The chaser's momentum rebuilt from its states (the capture's twist map), the target's
         from its **numeric** motion (:meth:`TargetBody.trajectory`), the angular part about
         their common CoM: what the stack carries after capture.
         """
         task = self.capture
-        robot, n = task.robot, task.n_joints
+        robot = task.robot
+        k = robot.position_dim
         f = robot.functions
         time = np.atleast_1d(np.asarray(times, dtype=float))
-        x = np.atleast_2d(np.asarray(states, dtype=float))
-        m = x.shape[0]
-        q, qd, theta = x[:, :n].T, x[:, n : 2 * n].T, x[:, 2 * n : 2 * n + 1].T
-        h = f.base_momentum.map(m)(theta, np.tile(task.world_momentum[:, None], (1, m)))
+        q, qd, attitude, unit = self._split(states)
+        m = q.shape[1]
+        h = f.base_momentum.map(m)(attitude, np.tile(task.world_momentum[:, None], (1, m)))
         twist = f.base_twist_with_momentum.map(m)(q, qd, h)
-        chaser = np.asarray(f.momentum_world.map(m)(q, qd, twist, theta)).T
+        chaser = np.asarray(f.momentum_world.map(m)(q, qd, twist, unit)).T
         target = task.target.trajectory(time)
         m_c, m_t = robot.total_mass, float(task.target.mass)
-        c_c = np.outer(time - task.t0, chaser[0, :2] / m_c)  # the chaser's CoM (world)
-        v_c = chaser[:, :2] / m_c
-        r_t, v_t = target.position[:, :2], target.velocity[:, :2]
+        v_c = chaser[:, :k] / m_c
+        c_c = (time - task.t0)[:, None] * v_c  # the chaser's CoM (world; origin at t0)
+        r_t, v_t = target.position[:, :k], target.velocity[:, :k]
         com = (m_c * c_c + m_t * r_t) / (m_c + m_t)
-
-        def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-
         spin = np.einsum(
             "kij,jl,kl->ki",
             target.rotation,
             np.asarray(task.target.inertia),
             target.angular_velocity_body,
-        )[:, 2]
-        angular = chaser[:, 2] + spin + m_c * cross(c_c - com, v_c) + m_t * cross(r_t - com, v_t)
-        return np.column_stack([chaser[:, :2] + m_t * v_t, angular])
+        )
+
+        def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            if k == 2:
+                return (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])[:, None]
+            return np.cross(a, b)
+
+        orbital = m_c * cross(c_c - com, v_c) + m_t * cross(r_t - com, v_t)
+        angular = chaser[:, k:] + (spin[:, 2:] if k == 2 else spin) + orbital
+        return np.column_stack([chaser[:, :k] + m_t * v_t, angular])
 
     def target_pose_along(self, times: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The held target along detumble states: CoM ``(m, 2)`` and body angle ``(m,)``.
+        """The held target along detumble states: CoM ``(m, k)``, orientation, grapple point.
 
         World frame (the chaser's inertial frame of the capture): the stack's base placed so that
-        its CoM is at :attr:`stack_com0` ``+ (t - t0) p_s / M``. Also returns the grapple point
-        (the end effector) ``(m, 2)``.
+        its CoM is at :attr:`stack_com0` ``+ (t - t0) p_s / M``. The orientation is the body
+        angle ``(m,)`` (planar) or the body-to-world rotation ``(m, 3, 3)`` (spatial); the
+        grapple point (the end effector) is ``(m, k)``.
         """
-        task, n = self.capture, self.capture.n_joints
+        task = self.capture
         f = self.stack.functions
         time = np.atleast_1d(np.asarray(times, dtype=float))
-        x = np.atleast_2d(np.asarray(states, dtype=float))
-        m = x.shape[0]
-        q, theta = x[:, :n].T, x[:, 2 * n : 2 * n + 1].T
+        q, _, _, unit = self._split(states)
+        m = q.shape[1]
         com = self.stack_com0[:, None] + np.outer(self.stack_com_velocity, time - task.t0)
-        base = f.base_position.map(m)(q, theta, com)
-        centre = np.asarray(f.frame_position(TARGET_FRAME).map(m)(q, base, theta)).T
-        angle = np.asarray(f.frame_orientation(TARGET_FRAME).map(m)(q, theta)).ravel()
-        grapple = np.asarray(f.frame_position(str(task.frame)).map(m)(q, base, theta)).T
-        return centre, angle, grapple
+        base = f.base_position.map(m)(q, unit, com)
+        centre = np.asarray(f.frame_position(TARGET_FRAME).map(m)(q, base, unit)).T
+        turned = np.asarray(f.frame_orientation(TARGET_FRAME).map(m)(q, unit))
+        # map() puts the m rotations side by side: (3, 3 m) to (m, 3, 3).
+        spatial = self.spatial
+        orientation = turned.reshape(3, m, 3).transpose(1, 0, 2) if spatial else turned.ravel()
+        grapple = np.asarray(f.frame_position(str(task.frame)).map(m)(q, base, unit)).T
+        return centre, orientation, grapple
+
+    def target_twist_along(self, times: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The held target's CoM velocity ``(m, k)`` and angular velocity (world axes; planar
+        ``(m,)``, spatial ``(m, 3)``) along detumble states: the stack's frame
+        ``captured_target`` under the stack's base twist (its reduced dynamics under
+        :attr:`stack_momentum`), through the stack's frame Jacobian."""
+        stack = self.stack
+        f = stack.functions
+        k = stack.position_dim
+        q, qd, attitude, unit = self._split(states)
+        m = q.shape[1]
+        h = f.base_momentum.map(m)(attitude, np.tile(self.stack_momentum[:, None], (1, m)))
+        twist = np.asarray(f.base_twist_with_momentum.map(m)(q, qd, h))
+        jac = f.frame_jacobian(TARGET_FRAME)
+        velocity = np.zeros((m, k))
+        omega = np.zeros((m, 1 if not self.spatial else 3))
+        for i in range(m):
+            local = np.asarray(jac(q[:, i])) @ np.concatenate([twist[:, i], qd[:, i]])
+            if self.spatial:
+                r0 = np.asarray(quaternion_to_rotation(unit[:, i]).full())
+                velocity[i], omega[i] = r0 @ local[:3], r0 @ local[3:]
+            else:
+                c, s = np.cos(unit[0, i]), np.sin(unit[0, i])
+                velocity[i] = np.array([[c, -s], [s, c]]) @ local[:2]
+                omega[i] = local[2:]
+        return velocity, omega if self.spatial else omega.ravel()
 
     def base_positions_along(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
-        """World base position ``(m, 2)`` of the stack along detumble states (see
+        """World base position ``(m, k)`` of the stack along detumble states (see
         :meth:`target_pose_along`)."""
-        task, n = self.capture, self.capture.n_joints
+        task = self.capture
         f = self.stack.functions
         time = np.atleast_1d(np.asarray(times, dtype=float))
-        x = np.atleast_2d(np.asarray(states, dtype=float))
-        m = x.shape[0]
-        q, theta = x[:, :n].T, x[:, 2 * n : 2 * n + 1].T
+        q, _, _, unit = self._split(states)
+        m = q.shape[1]
         com = self.stack_com0[:, None] + np.outer(self.stack_com_velocity, time - task.t0)
-        return np.asarray(f.base_position.map(m)(q, theta, com)).T
+        return np.asarray(f.base_position.map(m)(q, unit, com)).T
 
 
 @dataclass(frozen=True)
@@ -560,14 +695,15 @@ class DetumbleReport:
     grasp_force_limit, grasp_torque_limit : float or None
         The bounds of the task (N, N m).
     max_grasp_force_solution, max_grasp_torque_solution : float
-        Largest ``|F|`` (N) and ``|tau|`` (N m) at the collocation nodes (the constrained
-        points), from the collocated states and torques.
+        Largest ``|F|`` (N) and ``|tau|`` (N m, the norm spatially) at the collocation nodes
+        (the constrained points), from the collocated states and torques.
     max_grasp_force_simulation, max_grasp_torque_simulation : float
         The same along the simulation of the detumble phase, under its interpolated torques.
     final_joint_rates_solution, final_joint_rates_simulation : tuple of float
         ``qd(tf2)`` (rad/s): the stack at rest, collocated and simulated.
     momentum_start : tuple of float
-        Chaser plus target world momentum ``[p_x, p_y, L_z]`` at ``t0`` in the capture's
+        Chaser plus target world momentum ``[p, L]`` (6; planar ``[p_x, p_y, L_z]``) at ``t0``
+        in the capture's
         simulation (target from its numeric motion), about their common CoM.
     momentum_before_capture : tuple of float
         The same at ``tf`` of the capture's simulation.
@@ -583,7 +719,8 @@ class DetumbleReport:
     momentum_relative_drift : float
         ``momentum_drift / |momentum_start|``.
     base_rotation : float
-        Base rotation during the detumble (simulated), rad.
+        Base rotation during the detumble (simulated; spatial: the angle between the first and
+        last attitude), rad.
     max_base_rate, final_base_rate : float
         Largest base rate during the detumble, and at its end (the stack keeps its momentum:
         the base has no actuator), rad/s.
@@ -652,7 +789,7 @@ def detumble_report(
                     "pass freefloat.verify.simulate(result.solution, phase=k).",
                 )
             )
-    n = plan.capture.n_joints
+    n, k_att = plan.capture.n_joints, plan.capture.robot.attitude_dim
     approach, detumble = solution.phase(0), solution.phase(1)
     nodes = detumble.discretisation.node_state_points
     f_sol, tau_sol = plan.grasp_wrench_along(
@@ -669,12 +806,21 @@ def detumble_report(
     scale = float(np.linalg.norm(start))
     f = plan.stack.functions
     m = t_sim.size
-    h = f.base_momentum.map(m)(
-        x_sim[:, 2 * n : 2 * n + 1].T, np.tile(plan.stack_momentum[:, None], (1, m))
-    )
+    attitude = x_sim[:, 2 * n : 2 * n + k_att]
+    h = f.base_momentum.map(m)(attitude.T, np.tile(plan.stack_momentum[:, None], (1, m)))
     omega = np.asarray(
         f.base_angular_velocity_with_momentum.map(m)(x_sim[:, :n].T, x_sim[:, n : 2 * n].T, h)
-    ).ravel()
+    )
+    rate = np.linalg.norm(omega, axis=0)
+    if plan.spatial:
+        unit = attitude / np.linalg.norm(attitude, axis=1, keepdims=True)
+        rotation = float(2.0 * np.arccos(np.clip(abs(unit[-1] @ unit[0]), 0.0, 1.0)))
+    else:
+        rotation = float(abs(attitude[-1, 0] - attitude[0, 0]))
+
+    def torque_peak(tau: np.ndarray) -> float:
+        return float(np.max(np.linalg.norm(tau, axis=1) if tau.ndim == 2 else np.abs(tau)))
+
     return DetumbleReport(
         capture_time=float(approach.tf),
         end_time=float(detumble.tf),
@@ -684,9 +830,9 @@ def detumble_report(
             None if plan.max_grasp_torque is None else float(plan.max_grasp_torque)
         ),
         max_grasp_force_solution=float(np.max(np.linalg.norm(f_sol, axis=1))),
-        max_grasp_torque_solution=float(np.max(np.abs(tau_sol))),
+        max_grasp_torque_solution=torque_peak(tau_sol),
         max_grasp_force_simulation=float(np.max(np.linalg.norm(f_sim, axis=1))),
-        max_grasp_torque_simulation=float(np.max(np.abs(tau_sim))),
+        max_grasp_torque_simulation=torque_peak(tau_sim),
         final_joint_rates_solution=tuple(float(v) for v in detumble.states[-1][n : 2 * n]),
         final_joint_rates_simulation=tuple(float(v) for v in x_sim[-1, n : 2 * n]),
         momentum_start=tuple(float(v) for v in start),
@@ -695,9 +841,9 @@ def detumble_report(
         momentum_end=tuple(float(v) for v in stack[-1]),
         momentum_drift=drift,
         momentum_relative_drift=drift / scale if scale > 0 else drift,
-        base_rotation=float(abs(x_sim[-1, 2 * n] - x_sim[0, 2 * n])),
-        max_base_rate=float(np.max(np.abs(omega))),
-        final_base_rate=float(abs(omega[-1])),
+        base_rotation=rotation,
+        max_base_rate=float(np.max(rate)),
+        final_base_rate=float(rate[-1]),
         simulation_error=float(detumble_simulation.max_error),
     )
 

@@ -484,16 +484,22 @@ def wrench_evidence(plan: Any, phase: Any, simulation: Any) -> WrenchEvidence:
     f_nodes, tau_nodes = plan.grasp_wrench_along(node_time, phase.states[nodes], phase.controls)
     time = np.asarray(simulation.time, dtype=float)
     f_sim, tau_sim = plan.grasp_wrench_along(time, simulation.states, phase.control(time))
+    # A planar torque is signed (about z); a spatial one is drawn as its norm, as it is bounded.
     return WrenchEvidence(
         node_time=node_time,
         node_force=np.linalg.norm(f_nodes, axis=1),
-        node_torque=tau_nodes,
+        node_torque=_signed_or_norm(tau_nodes),
         time=time,
         force=np.linalg.norm(f_sim, axis=1),
-        torque=tau_sim,
+        torque=_signed_or_norm(tau_sim),
         force_limit=None if plan.max_grasp_force is None else float(plan.max_grasp_force),
         torque_limit=None if plan.max_grasp_torque is None else float(plan.max_grasp_torque),
     )
+
+
+def _signed_or_norm(torque: Any) -> np.ndarray:
+    values = np.asarray(torque, dtype=float)
+    return values if values.ndim == 1 else np.linalg.norm(values, axis=1)
 
 
 def plot_detumble_grasp_wrench(
@@ -527,9 +533,11 @@ def plot_detumble_grasp_wrench(
     """
     ev = evidence if evidence is not None else wrench_evidence(plan, phase, simulation)
     fig, (top, bottom) = new_figure(rows=2)
+    spatial = not plan.capture.robot.planar
+    torque_label = "|torque| (N m)" if spatial else "torque (N m)"
     rows = (
         (top, ev.force, ev.node_force, ev.force_limit, "force", "|F| (N)", "N"),
-        (bottom, ev.torque, ev.node_torque, ev.torque_limit, "torque", "torque (N m)", "N m"),
+        (bottom, ev.torque, ev.node_torque, ev.torque_limit, "torque", torque_label, "N m"),
     )
     for row, (ax, along, nodes, limit, what, label, unit) in enumerate(rows):
         ax.plot(
@@ -552,13 +560,13 @@ def plot_detumble_grasp_wrench(
         reach = float(np.max(np.abs(along)))
         if limit is not None:
             ax.axhline(limit, color="k", linestyle=":", lw=1.0, label=f"limit {limit:g} {unit}")
-            if what == "torque":
+            if what == "torque" and not spatial:
                 ax.axhline(-limit, color="k", linestyle=":", lw=1.0)
             reach = max(reach, limit)
         # From zero (the force) or symmetric (the torque): a bound held along the phase shows
         # as a flat line at the limit, not as rounding noise blown up to fill the axes.
         reach = 1.15 * reach if reach > 0 else 1.0
-        ax.set_ylim(0.0 if what == "force" else -reach, reach)
+        ax.set_ylim(0.0 if what == "force" or spatial else -reach, reach)
         ax.set_ylabel(label)
     bottom.set_xlabel("time t (s)")
     peak_f, peak_t = float(np.max(ev.force)), float(np.max(np.abs(ev.torque)))
