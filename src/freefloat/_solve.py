@@ -787,7 +787,9 @@ IMPOSE_FROM = 1e-3
 most this, and never after the first NLP. Before that a mesh is too coarse for its excursions
 to say where the bounds are ridden, and rows imposed there steer the next NLPs: measured on the
 UR5 satellite reach, windows from the first mesh on end in its worse local minimum (J = 0.2812
-against 0.2644); from the second, 6 NLPs instead of 11 and the same optimum."""
+against 0.2644); from the second, 6 NLPs instead of 11 and the same optimum. On the 7-DOF reach
+this level starts them on the fifth mesh (8 NLPs, the same optimum); at 1e-2 they start on the
+second and the reach ends in its worse minimum (J = 0.0796 against 0.07525)."""
 
 IMPOSE_ABOVE = 0.1
 """A window is added where the excess passes this fraction of the mesh tolerance."""
