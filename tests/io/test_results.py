@@ -298,6 +298,10 @@ def test_units_of_prismatic_joints_and_of_the_quaternion():
     names = ["q_turn", "q_slide", "qd_turn", "qd_slide", "e0_x", "e0_y", "e0_z", "n0"]
     assert state_units(run, names) == ["rad", "m", "rad/s", "m/s", "-", "-", "-", "-"]
     assert state_units(run, [*names[:4], "theta0"])[-1] == "rad"
+    # A capture task carries its target's attitude quaternion and body rates after the base's.
+    target = ["target_e_x", "target_e_y", "target_e_z", "target_n", "target_w_x", "target_w_z"]
+    units = state_units(run, [*names, *target])[len(names) :]
+    assert units == ["-", "-", "-", "-", "rad/s", "rad/s"]
 
 
 # -- the drawing split in two processes (freefloat.outputs.in_two) -------------------------------

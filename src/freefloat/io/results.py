@@ -294,8 +294,11 @@ def control_units(run: Run, phase: PhaseSolution | None = None) -> list[str]:
 
 
 def _attitude_unit(name: str) -> str:
-    # theta0 is an angle; the quaternion's components (e0_*, n0) are pure numbers.
-    return "rad" if name.startswith("theta") else "-"
+    # theta0 is an angle; the quaternion's components (e0_*, n0, a capture target's
+    # target_e_*, target_n) are pure numbers; a target's body rates (target_w_*) are in rad/s.
+    if name.startswith("theta"):
+        return "rad"
+    return "rad/s" if name.startswith("target_w_") else "-"
 
 
 def _with_unit(name: str, unit: str) -> str:
@@ -303,7 +306,8 @@ def _with_unit(name: str, unit: str) -> str:
 
 
 def state_units(run: Run, names: list[str] | tuple[str, ...]) -> list[str]:
-    """The unit of each of the task's states: joint positions, joint rates, then the attitude."""
+    """The unit of each of the task's states: joint positions, joint rates, then the attitude
+    (and a capture target's attitude quaternion and body rates)."""
     q, qd, _ = joint_units(run)
     n = len(q)
     return [*q, *qd, *(_attitude_unit(name) for name in names[2 * n :])][: len(names)]
