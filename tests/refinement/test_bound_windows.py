@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 from tests.refinement.test_between_nodes import independent_excess, rate_limited_double_integrator
@@ -10,10 +12,11 @@ import freefloat as ff
 from freefloat._core.errors import ProblemDefinitionError
 from freefloat.refinement.between_nodes import passed_bounds
 from freefloat.transcription import BoundWindow, Radau
-from freefloat.transcription.bound_windows import window_rows
+from freefloat.transcription.bound_windows import POINTS_BETWEEN, window_rows
 
 
-def test_the_rows_are_the_state_polynomial_at_the_midpoints_between_support_points():
+@pytest.mark.parametrize("per_gap", [1, POINTS_BETWEEN])
+def test_the_rows_are_the_state_polynomial_between_consecutive_support_points(per_gap):
     problem = rate_limited_double_integrator()
     mesh = ff.Mesh.from_fractions([0.3, 0.2, 0.5], [4, 5, 3])
     result = ff.solve(problem, mesh)
@@ -21,18 +24,20 @@ def test_the_rows_are_the_state_polynomial_at_the_midpoints_between_support_poin
     disc = sol.discretisation
     window = BoundWindow(0.35, 0.6, state=1)  # overlaps intervals 1 and 2 only
     matrix, states = window_rows(
-        mesh, Radau(), disc.interval_state_points, 2, disc.state_s.size, [window]
+        mesh, Radau(), disc.interval_state_points, 2, disc.state_s.size, [window], per_gap
     )
     assert set(states) == {1}
-    assert matrix.shape[0] == 5 + 3  # one midpoint per gap between support points
+    assert matrix.shape[0] == per_gap * (5 + 3)  # per_gap points per gap between support points
     values = matrix @ sol.states.ravel()
-    # Independently: the public interpolant at the midpoints of consecutive state points.
+    # Independently: the public interpolant at equal fractions of each gap between consecutive
+    # state points.
     b = mesh.breakpoints
+    fractions = np.arange(1, per_gap + 1) / (per_gap + 1)
     expected = []
     for k in (1, 2):
         support = np.asarray(Radau().points(mesh.degrees[k]).support)
-        mid = 0.5 * (support[:-1] + support[1:])
-        s = b[k] + (mid + 1) / 2 * (b[k + 1] - b[k])
+        tau = np.concatenate([lo + fractions * (hi - lo) for lo, hi in pairwise(support)])
+        s = b[k] + (tau + 1) / 2 * (b[k + 1] - b[k])
         expected.append(sol.state_at(s)[:, 1])
     assert np.allclose(values, np.concatenate(expected), atol=1e-12)
 
