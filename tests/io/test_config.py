@@ -119,6 +119,12 @@ MISTAKES = [
         ["expected an integer in [1, 256]", "got 0"],
     ),
     (
+        "threads-word",
+        BASE + "[method]\nthreads = 'many'\n",
+        "method.threads",
+        ['expected an integer from 1 to 256 or "auto"', "got 'many'", 'threads = "auto"'],
+    ),
+    (
         "bounds-between-nodes-unknown",
         BASE + "[method]\nbounds_between_nodes = 'always'\n",
         "method.bounds_between_nodes",
@@ -488,7 +494,7 @@ def test_derivative_keys_reach_the_solver(tmp_path):
     setup = build_setup(load_config(path))
     assert setup.derivatives == ff.Derivatives(method="graph", jit=False, threads=2)
     path.write_text(BASE)
-    assert build_setup(load_config(path)).derivatives == ff.Derivatives(jit="auto")
+    assert build_setup(load_config(path)).derivatives == ff.Derivatives(jit="auto", threads="auto")
 
 
 def test_bounds_between_nodes_reach_the_setup(tmp_path):

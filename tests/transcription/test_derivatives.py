@@ -14,6 +14,14 @@ import pytest
 import freefloat as ff
 from freefloat import problems
 from freefloat.transcription import transcribe
+from freefloat.transcription.derivatives import (
+    AUTO_THREADS_MAX,
+    COMPILED_CODE,
+    VIRTUAL_MACHINE,
+    node_threads,
+    single_threaded,
+    usable_cores,
+)
 
 SCHEMES = [pytest.param(ff.Radau(), id="radau"), pytest.param(ff.Gauss(), id="gauss")]
 
@@ -122,6 +130,27 @@ def test_threads_give_the_same_values():
         np.testing.assert_array_equal(_dense(a), _dense(b))
 
 
+def test_auto_threads_are_the_cores_in_the_virtual_machine_and_one_compiled():
+    auto = ff.Derivatives(threads="auto")
+    cores = min(AUTO_THREADS_MAX, usable_cores())
+    assert node_threads(auto, VIRTUAL_MACHINE) == cores
+    assert node_threads(auto, COMPILED_CODE) == 1
+    with single_threaded():  # a sweep's case
+        assert node_threads(auto, VIRTUAL_MACHINE) == 1
+    assert node_threads(auto, VIRTUAL_MACHINE) == cores
+    assert node_threads(ff.Derivatives(threads=3), COMPILED_CODE) == 3
+
+
+def test_auto_threads_solve_to_the_same_optimum():
+    problem = problems.get("free_flying_robot").build()
+    mesh = ff.Mesh.uniform(4, 6)
+    serial = ff.solve(problem, mesh, derivatives=ff.Derivatives(threads=1))
+    auto = ff.solve(problem, mesh, derivatives=ff.Derivatives(threads="auto"))
+    assert serial.status is auto.status is ff.Status.SOLVED
+    assert auto.objective == pytest.approx(serial.objective, rel=1e-12)
+    assert auto.history[0].ipopt_iterations == serial.history[0].ipopt_iterations
+
+
 @pytest.mark.parametrize("name", ["hyper_sensitive_50", "free_flying_robot", "brachistochrone"])
 def test_solutions_agree_between_methods(name):
     reference = problems.get(name)
@@ -154,6 +183,7 @@ def test_node_functions_are_built_once_per_phase():
         ({"jit": "yes"}, ("derivatives: jit", "True, False or 'auto'", "'yes'")),
         ({"threads": 0}, ("derivatives: threads", "an int >= 1", "0")),
         ({"threads": True}, ("derivatives: threads", "an int >= 1", "True")),
+        ({"threads": "many"}, ("derivatives: threads", '"auto"', "'many'")),
         ({"flags": ("-O1", 3)}, ("derivatives: flags", "strings")),
     ],
 )

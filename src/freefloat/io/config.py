@@ -35,8 +35,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
-                       default "auto"), threads, bounds_between_nodes ("check" |
-                       "impose", docs/refinement.md)
+                       default "auto"), threads (an integer or "auto", the default),
+                       bounds_between_nodes ("check" | "impose", docs/refinement.md)
     [method.initial_mesh] intervals, degree
     [method.options]   refiner options (e.g. r_max)
     [ipopt]            IPOPT options (numbers and named values; none that names a file)
@@ -208,7 +208,7 @@ class MethodConfig:
     options: dict[str, Any] = field(default_factory=dict)
     derivatives: str = "nodes"
     jit: bool | str = "auto"
-    threads: int = 1
+    threads: int | str = "auto"
     bounds_between_nodes: str = "check"
 
 
@@ -1081,7 +1081,17 @@ class _Reader:
                 raise self.fail("method.jit", 'true, false or "auto"', jit, 'e.g. jit = "auto".')
             values["jit"] = jit
         if "threads" in table:
-            values["threads"] = self.integer(table["threads"], "method.threads", 1, 256)
+            threads = table["threads"]
+            if isinstance(threads, str) and threads != "auto":
+                raise self.fail(
+                    "method.threads",
+                    'an integer from 1 to 256 or "auto"',
+                    threads,
+                    'e.g. threads = 2, or threads = "auto" (the default).',
+                )
+            values["threads"] = (
+                threads if threads == "auto" else self.integer(threads, "method.threads", 1, 256)
+            )
         if "bounds_between_nodes" in table:
             values["bounds_between_nodes"] = self.string(
                 table["bounds_between_nodes"], "method.bounds_between_nodes", ("check", "impose")

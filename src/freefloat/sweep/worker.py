@@ -166,9 +166,12 @@ def _solve_and_write(payload: dict[str, Any], directory: Path) -> dict[str, Any]
     # Imported here: the results writer pulls in the plotting room only when figures are drawn.
     from freefloat.io.run import run_config
     from freefloat.outputs import write_run
+    from freefloat.transcription.derivatives import single_threaded
 
     config = parse_config(payload["toml"], payload["path"])
-    run = run_config(config, robot=cached_robot(config))
+    # A sweep's cases run side by side on every core: threads = "auto" means one each.
+    with single_threaded():
+        run = run_config(config, robot=cached_robot(config))
     write_run(directory, run, figures=bool(payload["figures"]), animation=False)
     # The row repeats summary.json (as written: NaN -> null), so the table and the files agree.
     data = json.loads((directory / "summary.json").read_text(encoding="utf-8"))

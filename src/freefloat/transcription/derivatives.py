@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import contextvars
 import dataclasses
 import os
 import time
@@ -70,6 +71,43 @@ with one BLAS thread, the UR5 reach's first solve took 46 s against 27 s in the 
 alone, and the 7-DOF reach's 105 s against 71 s."""
 
 
+AUTO_THREADS = "auto"
+"""``Derivatives(threads="auto")``: threads chosen by what evaluates the nodes."""
+
+AUTO_THREADS_MAX = 2
+"""The most threads ``threads="auto"`` uses (measured only on 2 cores).
+
+In CasADi's virtual machine the node Hessians are most of a mesh's evaluation time: on the
+7-DOF satellite reach's first run (no compiled library yet), 2 threads took the solve from
+41.6 s to 30.6 s on 2 cores, the same J to every digit. Compiled, the nodes are a small part
+of each IPOPT iteration (MUMPS is most of it): 9.4 s against 9.6 s, so ``"auto"`` keeps 1."""
+
+_SINGLE_THREADED: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "freefloat_single_threaded", default=False
+)
+
+
+@contextlib.contextmanager
+def single_threaded() -> Iterator[None]:
+    """``threads="auto"`` means 1 inside the block: for work that runs beside other work on
+    every core, as a sweep's cases do."""
+    token = _SINGLE_THREADED.set(True)
+    try:
+        yield
+    finally:
+        _SINGLE_THREADED.reset(token)
+
+
+def node_threads(options: Derivatives, code: str) -> int:
+    """Threads that evaluate the nodes when ``code`` (:data:`VIRTUAL_MACHINE` or
+    :data:`COMPILED_CODE`) does: ``options.threads``, or what ``"auto"`` resolves to."""
+    if options.threads != AUTO_THREADS:
+        return int(options.threads)
+    if code != VIRTUAL_MACHINE or _SINGLE_THREADED.get():
+        return 1
+    return max(1, min(AUTO_THREADS_MAX, usable_cores()))
+
+
 def usable_cores() -> int:
     """Cores this process may run on (its CPU affinity where the OS says, else the CPU count)."""
     try:
@@ -101,9 +139,12 @@ class Derivatives:
         while the compiler runs in the background, and switches to the compiled code at the
         first mesh after it is ready (the library is cached for the next solve even if this one
         ends first); a failed compile leaves the virtual machine, with a warning.
-    threads : int
+    threads : int or "auto"
         Threads evaluating the nodes (1: serial). Measured on 2 cores: 1.8x on the 7-joint
-        Hessian. Leave 1 in a sweep whose workers already use every core.
+        Hessian. Leave 1 in a sweep whose workers already use every core. ``"auto"``: the
+        usable cores (at most :data:`AUTO_THREADS_MAX`) while the nodes run in CasADi's
+        virtual machine, 1 once they run compiled, and 1 inside
+        :func:`single_threaded` (a sweep's cases); see :func:`node_threads`.
     flags : tuple of str
         Compiler flags (default :data:`freefloat.transcription.jit.DEFAULT_FLAGS`).
     cache_dir : str or path, optional
@@ -113,7 +154,7 @@ class Derivatives:
 
     method: str = "nodes"
     jit: bool | str = False
-    threads: int = 1
+    threads: int | str = 1
     flags: tuple[str, ...] = _jit.DEFAULT_FLAGS
     cache_dir: str | os.PathLike[str] | None = None
 
@@ -131,7 +172,14 @@ class Derivatives:
             raise ProblemDefinitionError(
                 describe("derivatives: jit", "True, False or 'auto'", repr(self.jit), None)
             )
-        check_int(self.threads, "derivatives: threads", 1, example=2)
+        if self.threads != AUTO_THREADS:
+            check_int(
+                self.threads,
+                "derivatives: threads",
+                1,
+                expected='an int >= 1 or "auto"',
+                fix='e.g. threads=2 or threads="auto".',
+            )
         if isinstance(self.flags, str):
             flags: tuple = (self.flags,)
         else:

@@ -29,10 +29,13 @@ from freefloat.transcription.blocks import (
 )
 from freefloat.transcription.bound_windows import BoundWindow
 from freefloat.transcription.derivatives import (
+    COMPILED_CODE,
+    VIRTUAL_MACHINE,
     Derivatives,
     as_derivatives,
     assemble,
     evaluated_functions,
+    node_threads,
     phase_nodes,
     scaling_constants,
 )
@@ -206,7 +209,10 @@ def _nlp(
             linear_jacobian,
             f_rest,
             g_rest if has_boundary else None,
-            threads=options.threads,
+            # Any phase in the virtual machine makes the evaluation the VM's.
+            threads=node_threads(
+                options, VIRTUAL_MACHINE if VIRTUAL_MACHINE in codes else COMPILED_CODE
+            ),
         )
     return NLP(
         z=z_symbol,
