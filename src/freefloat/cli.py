@@ -237,7 +237,7 @@ def _dispatch_then_compile(args) -> int:
 
     with holding_compiles():
         code = _dispatch(args)
-    start_deferred_compiles()
+    start_deferred_compiles(detached=True)
     return code
 
 

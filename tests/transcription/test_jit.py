@@ -326,3 +326,39 @@ def test_a_background_compile_runs_at_the_lowest_priority(tmp_path, monkeypatch)
     jit.start_compile([_function("node_jac")], directory=tmp_path / "a").wait()
     jit.compile_functions([_function("node_hess")], directory=tmp_path / "b")
     assert log.read_text().split() == ["19", "0"]
+
+
+@needs_compiler
+def test_a_detached_deferred_compile_leaves_the_exiting_process_nothing_to_do(tmp_path):
+    """The command line's ``start_deferred_compiles(detached=True)``: a forked child names the
+    libraries and starts their compiles; the process itself keeps no deferred work, and the
+    libraries still land in the cache."""
+    import subprocess
+    import sys
+    import time
+
+    cache = tmp_path / "cache"
+    code = (
+        "import os, freefloat as ff\n"
+        "from freefloat import problems\n"
+        "from freefloat.transcription import derivatives as d\n"
+        "d.CONCURRENT_COMPILE_CORES = 10**6\n"
+        "d.JIT_AUTO_INSTRUCTIONS = 0\n"
+        f"options = ff.Derivatives(jit='auto', cache_dir={str(cache)!r})\n"
+        "with d.holding_compiles():\n"
+        "    ff.solve(problems.get('garg').build(), ff.Mesh.uniform(2, 3), derivatives=options)\n"
+        "print(len(d._DEFERRED), end=' ')\n"
+        "d.start_deferred_compiles(detached=True)\n"
+        "print(len(d._DEFERRED), os.getpid())\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    before, after, _ = out.stdout.split()
+    assert (before, after) == ("1", "0")  # put off during the solve, handed to the child
+    deadline = time.perf_counter() + 120
+    while time.perf_counter() < deadline and (
+        len(list(cache.glob("*.so"))) < 4 or list(cache.glob(".build-*"))
+    ):
+        time.sleep(0.05)
+    assert len(list(cache.glob("*.so"))) == 4  # values, Jacobian, Hessian, gradient

@@ -30,6 +30,8 @@ import contextlib
 import contextvars
 import dataclasses
 import os
+import sys
+import threading
 import time
 import warnings
 import weakref
@@ -422,12 +424,41 @@ def compile_deferred(phase: Phase, options: Derivatives) -> bool:
     return (phase, key) in _DEFERRED
 
 
-def start_deferred_compiles() -> None:
+def start_deferred_compiles(*, detached: bool = False) -> None:
     """Start the compiles ``jit="auto"`` put off while a solve ran (see
     :data:`CONCURRENT_COMPILE_CORES`); they run on after the process ends and fill the cache.
-    Does nothing inside :func:`holding_compiles`."""
-    if _HELD[0]:
+    Does nothing inside :func:`holding_compiles`.
+
+    ``detached``, for a process about to exit (the command line, after its results are
+    written): a forked child digests the Functions and starts the compiles, so that the
+    process does not wait for it (serializing the node Functions for their cache names took
+    0.6 s of the UR5 reach's first run, after its solve). Where a fork is not safe (another
+    thread, not Linux), as without it.
+    """
+    if _HELD[0] or not _DEFERRED:
         return
+    if detached and _may_fork():
+        if os.fork() != 0:
+            _DEFERRED.clear()
+            return
+        try:  # the child: start the compiles (their own sessions outlive it), then leave
+            _start_deferred()
+        finally:
+            os._exit(0)
+    _start_deferred()
+
+
+def _may_fork() -> bool:
+    """On Linux, from the main thread of a process with no other Python thread (a thread
+    holding a lock at the fork would leave the child waiting for it forever)."""
+    return (
+        sys.platform == "linux"
+        and threading.current_thread() is threading.main_thread()
+        and threading.active_count() == 1
+    )
+
+
+def _start_deferred() -> None:
     while _DEFERRED:
         (phase, key), (triple, options) = _DEFERRED.popitem()
         pending = _PENDING.setdefault(phase, {})
