@@ -348,7 +348,8 @@ def solve(
         ``"check"`` (default): the state bounds are imposed at the state points and checked
         between them (the refiner adds points where they fail). ``"impose"``: also imposed
         between the state points, by linear rows at three points between each pair of
-        consecutive support points of the intervals and states where a solved mesh passed them (:mod:`freefloat.transcription.bound_windows`), from
+        consecutive support points of the intervals and states where a solved mesh passed
+        them (:mod:`freefloat.transcription.bound_windows`), from
         the second mesh on and once the worst excess is at most :data:`IMPOSE_FROM`. Where
         states ride their bounds along arcs (a robot's joint rates), that replaces a long tail
         of meshes that chase the polynomial's bulge at the junctions: on the 7-DOF satellite
@@ -789,7 +790,8 @@ to say where the bounds are ridden, and rows imposed there steer the next NLPs: 
 UR5 satellite reach, windows from the first mesh on end in its worse local minimum (J = 0.2812
 against 0.2644); from the second, 6 NLPs instead of 11 and the same optimum. On the 7-DOF reach
 this level starts them on the fifth mesh (6 NLPs, the same optimum); at 1e-2 (measured with
-one point per gap) they start on the second and the reach ends in its worse minimum (J = 0.0796 against 0.07525)."""
+one point per gap) they start on the second and the reach ends in its worse minimum
+(J = 0.0796 against 0.07525)."""
 
 IMPOSE_ABOVE = 0.1
 """A window is added where the excess passes this fraction of the mesh tolerance."""

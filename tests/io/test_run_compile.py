@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
 import freefloat as ff
@@ -62,15 +64,26 @@ def test_the_command_line_starts_the_compile_once_its_results_are_written(
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
     monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 10**6)
     out = tmp_path / "out"
-    seen: list[bool] = []
+    # The start is seen in a file: where it can fork, the command line starts the compile from
+    # a child process (so that it does not wait for naming the libraries).
+    seen = tmp_path / "seen"
     original = jit.start_compile
 
     def start(*args, **kwargs):
-        seen.append((out / "summary.json").exists())
+        with seen.open("a") as file:
+            file.write(f"{os.getpid()} {(out / 'summary.json').exists()}\n")
         return original(*args, **kwargs)
 
     monkeypatch.setattr(jit, "start_compile", start)
+    forks = node_derivatives._may_fork()
     code = main(["solve", str(EXAMPLES / "seed_two_link.toml"), "--out", str(out), "--no-figures"])
     assert code == 0
-    assert seen == [True]  # started once, after the results were written
+    deadline = time.perf_counter() + 30
+    while time.perf_counter() < deadline and not seen.exists():
+        time.sleep(0.02)
+    time.sleep(0.2)  # a second start, if any, would have been written by now
+    (line,) = seen.read_text().splitlines()  # started once...
+    pid, written = line.split()
+    assert written == "True"  # ...after the results were written...
+    assert (int(pid) != os.getpid()) is forks  # ...by a child where one can be forked
     assert "when this run has written its results" in capsys.readouterr().out
