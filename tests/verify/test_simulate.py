@@ -121,3 +121,25 @@ def test_error_shrinks_with_the_degree_on_a_nonlinear_problem(reference, scheme)
     # The integrator is independent of the collocation: on the finest mesh it follows the
     # closed form y = 4 / (1 + 3 exp(5t/2)) (to the accuracy of the optimal control, ~4e-11).
     np.testing.assert_allclose(sim.states[:, 0], reference.garg_state(sim.time), atol=1e-9)
+
+
+def test_the_in_place_state_derivative_equals_the_dynamics_function():
+    """The buffered xdot the integrator calls returns the dynamics Function's value, with a
+    time-dependent right-hand side and static parameters, and returns a fresh array each call
+    (solve_ivp keeps its stages)."""
+    from freefloat.verify.simulate import _StateDerivative
+
+    t, x, u, p = (ca.SX.sym(name, n) for name, n in (("t", 1), ("x", 3), ("u", 2), ("p", 2)))
+    xdot = ca.vertcat(p[0] * x[1] + ca.sin(t), u[0] * x[2] - p[1], x[0] * u[1])
+    dynamics = ca.Function("continuous", [t, x, u, p], [xdot, ca.sumsqr(x)])
+    evaluate = _StateDerivative(dynamics)
+    rng = np.random.default_rng(3)
+    first = None
+    for _ in range(4):
+        args = (rng.random(), rng.random(3), rng.random(2), rng.random(2))
+        value = evaluate(*args)
+        expected = np.asarray(dynamics(*args)[0]).ravel()
+        np.testing.assert_allclose(value, expected, rtol=0, atol=1e-15)
+        if first is None:
+            first, kept = value, value.copy()
+    np.testing.assert_array_equal(first, kept)

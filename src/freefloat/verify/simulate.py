@@ -9,6 +9,7 @@ simulated under that same (world-axes) momentum, rotated by the simulated base a
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -104,15 +105,13 @@ def simulate(
     breaks = sol.t0 + duration * np.asarray(sol.mesh.breakpoints)
     grid = np.unique(np.concatenate([np.linspace(sol.t0, sol.tf, points), breaks, sol.time]))
 
-    # Only xdot is needed on this hot path (solve_ivp calls it thousands of times).
-    symbols = continuous.sx_in()
-    xdot = ca.Function("xdot", symbols, [continuous.call(symbols)[0]])
+    xdot = _StateDerivative(continuous)
 
     def rhs_for(k: int):
         control = _ControlPolynomial(sol, k, admissible)
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            return np.asarray(xdot(t, x, control((t - sol.t0) / duration), p)).ravel()
+            return xdot(t, x, control((t - sol.t0) / duration), p)
 
         return rhs
 
@@ -149,6 +148,40 @@ def simulate(
         success=success,
         message=message,
     )
+
+
+class _StateDerivative:
+    """``xdot(t, x, u, p)`` of a phase's dynamics, evaluated in place through a CasADi buffer.
+
+    ``solve_ivp`` calls the right-hand side thousands of times. A CasADi Function called from
+    Python converts every argument and result: about 90 us a call for the 7-joint satellite's
+    dynamics, of which 30 us is the evaluation itself. Here the arguments are written into one
+    array that the Function reads in place (``Function.buffer``), and only xdot is computed.
+    """
+
+    def __init__(self, continuous: ca.Function) -> None:
+        symbols = continuous.sx_in()
+        sizes = [s.numel() for s in symbols]
+        packed = ca.SX.sym("txup", sum(sizes))
+        offsets = [0, *itertools.accumulate(sizes)]
+        self._slices = [slice(a, b) for a, b in itertools.pairwise(offsets)]
+        parts = [
+            ca.reshape(packed[where], s.shape)
+            for s, where in zip(symbols, self._slices, strict=True)
+        ]
+        xdot = ca.densify(continuous.call(parts)[0])
+        self._function = ca.Function("xdot", [packed], [xdot])
+        self._input = np.zeros(offsets[-1])
+        self._output = np.zeros(xdot.numel())
+        self._buffer, self._evaluate = self._function.buffer()
+        self._buffer.set_arg(0, memoryview(self._input))
+        self._buffer.set_res(0, memoryview(self._output))
+
+    def __call__(self, *args) -> np.ndarray:
+        for where, value in zip(self._slices, args, strict=True):
+            self._input[where] = np.ravel(value, order="F")
+        self._evaluate()
+        return self._output.copy()
 
 
 class _ControlPolynomial:
