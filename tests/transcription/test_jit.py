@@ -362,3 +362,38 @@ def test_a_detached_deferred_compile_leaves_the_exiting_process_nothing_to_do(tm
     ):
         time.sleep(0.05)
     assert len(list(cache.glob("*.so"))) == 4  # values, Jacobian, Hessian, gradient
+
+
+def _double_integrator(gain: float = 1.0, free_tf: bool = False) -> ff.Phase:
+    return ff.Phase(
+        "di",
+        states=[ff.State("x", initial=0.0, final=1.0), ff.State("v", initial=0.0, final=0.0)],
+        controls=[ff.Control("u", bounds=(-10, 10))],
+        dynamics=lambda t, x, u, p: ca.vertcat(x[1], gain * u[0]),
+        lagrange=lambda t, x, u, p: u[0] ** 2,
+        t0=0.0,
+        tf=(0.5, 2.0) if free_tf else 1.0,
+    )
+
+
+def _library_names(phase: ff.Phase) -> list[str]:
+    functions = node_derivatives.node_functions(phase)
+    folder = jit.cache_directory("unused")
+    return [
+        jit.library_path(getattr(functions, role), jit.DEFAULT_FLAGS, folder).name
+        for role in ("jacobian", "gradient", "hessian", "values")
+    ]
+
+
+def test_node_libraries_are_named_after_their_recipe_without_serializing_them():
+    """The node Functions' library names come from what builds them (the phase's dynamics, its
+    sizes and free times): the same for a phase built again, different when any of those
+    differs, and found without serializing the (large) node Functions."""
+    names = _library_names(_double_integrator())
+    assert len(set(names)) == 4
+    assert _library_names(_double_integrator()) == names
+    assert set(_library_names(_double_integrator(gain=2.0))).isdisjoint(names)
+    assert set(_library_names(_double_integrator(free_tf=True))).isdisjoint(names)
+    hessian = node_derivatives.node_functions(_double_integrator(gain=3.0)).hessian
+    jit.library_path(hessian, jit.DEFAULT_FLAGS, jit.cache_directory("unused"))
+    assert id(hessian) not in jit._SERIALIZED

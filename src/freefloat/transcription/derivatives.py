@@ -29,6 +29,8 @@ import atexit
 import contextlib
 import contextvars
 import dataclasses
+import functools
+import hashlib
 import os
 import sys
 import threading
@@ -37,6 +39,7 @@ import warnings
 import weakref
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -318,10 +321,34 @@ _CACHE: weakref.WeakKeyDictionary[Phase, NodeFunctions] = weakref.WeakKeyDiction
 
 
 def node_functions(phase: Phase) -> NodeFunctions:
-    """The :class:`NodeFunctions` of ``phase``, built on first use and cached with the phase."""
+    """The :class:`NodeFunctions` of ``phase``, built on first use and cached with the phase.
+
+    Their compiled libraries are named after a recipe (:func:`freefloat.transcription.jit.
+    name_by_recipe`): :func:`_build_node_functions` makes them from the phase's dynamics Function,
+    its sizes, name and free times alone, so those and this module's source determine them.
+    """
     if phase not in _CACHE:
-        _CACHE[phase] = _build_node_functions(phase)
+        functions = _build_node_functions(phase)
+        recipe = _node_recipe(phase)
+        for role in ("jacobian", "gradient", "hessian", "values"):
+            _jit.name_by_recipe(getattr(functions, role), f"{role}:{recipe}")
+        _CACHE[phase] = functions
     return _CACHE[phase]
+
+
+def _node_recipe(phase: Phase) -> str:
+    """What :func:`_build_node_functions` reads from ``phase``, and a digest of its code."""
+    shape = (phase.name, phase.n_states, phase.n_controls, phase.n_parameters)
+    times = (bool(phase.free_t0), bool(phase.free_tf))
+    dynamics = phase.functions.continuous.serialize()
+    digest = hashlib.sha256(_builder_source()).hexdigest()
+    return f"{digest}:{shape!r}:{times!r}:{dynamics}"
+
+
+@functools.cache
+def _builder_source() -> bytes:
+    """This module's source: the code that builds the node Functions."""
+    return Path(__file__).read_bytes()
 
 
 _COMPILED: weakref.WeakKeyDictionary[Phase, dict[tuple, NodeFunctions]] = (

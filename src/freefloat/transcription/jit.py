@@ -7,7 +7,8 @@ from 1.17 ms to 0.25 ms per node and the node Jacobian (81k) from 0.34 to 0.024 
 ``-O1`` (``benchmarks/derivatives.py``), for a one-off compile of about 45 s. The node Functions
 do not depend on the mesh nor on the bounds (:mod:`.derivatives`), so a library is compiled
 once per robot and cost structure and found again by every later solve, every mesh of a
-refinement and every worker of a sweep (the file name is a hash of the Function).
+refinement and every worker of a sweep (the file name is a hash of the Function, or of the
+recipe that determines it: :func:`name_by_recipe`).
 """
 
 from __future__ import annotations
@@ -62,6 +63,9 @@ _DIGESTS: dict[tuple[int, tuple[str, ...]], tuple[ca.Function, str]] = {}
 """Digests already computed, by Function identity (the Function is kept so that its id is not
 reused): serializing the 7-joint node Hessian takes 0.8 s, and a solve asks several times."""
 
+_RECIPES: dict[int, tuple[ca.Function, str]] = {}
+"""Texts that determine a Function exactly, by identity (:func:`name_by_recipe`)."""
+
 _SERIALIZED: dict[int, tuple[ca.Function, str]] = {}
 """Each Function's serialization, by identity: the digest's input, written again for a
 background compile instead of serializing the Function a second time (``Function.save``)."""
@@ -73,11 +77,28 @@ def _serialized(function: ca.Function) -> str:
     return _SERIALIZED[id(function)][1]
 
 
+def name_by_recipe(function: ca.Function, recipe: str) -> None:
+    """Name ``function``'s library after ``recipe`` instead of after its serialization.
+
+    ``recipe`` must determine the Function exactly: what it was built from (serialized) and a
+    digest of the code that built it. Serializing the 7-joint satellite's node Hessian takes
+    0.3-0.7 s, in every process, and on a run whose libraries are cached it is the only use of
+    that text; the recipe of the node Functions serializes the phase's dynamics instead (5 ms,
+    :func:`freefloat.transcription.derivatives.node_functions`).
+    """
+    _RECIPES[id(function)] = (function, recipe)
+
+
 def _digest(function: ca.Function, flags: tuple[str, ...]) -> str:
     key = (id(function), flags)
     if key not in _DIGESTS:
         digest = hashlib.sha256()
-        for part in (ca.CasadiMeta.version(), " ".join(flags), _serialized(function)):
+        content = (
+            "recipe:" + _RECIPES[id(function)][1]
+            if id(function) in _RECIPES
+            else _serialized(function)
+        )
+        for part in (ca.CasadiMeta.version(), " ".join(flags), content):
             digest.update(part.encode())
         _DIGESTS[key] = (function, digest.hexdigest()[:20])
     return _DIGESTS[key][1]

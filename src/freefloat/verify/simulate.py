@@ -174,8 +174,10 @@ class _StateDerivative:
         self._input = np.zeros(offsets[-1])
         self._output = np.zeros(xdot.numel())
         self._buffer, self._evaluate = self._function.buffer()
-        self._buffer.set_arg(0, memoryview(self._input))
-        self._buffer.set_res(0, memoryview(self._output))
+        # CasADi's wrapper takes the buffer alone (it reads the size from it); its type stub
+        # lists the C signature, with the size as a separate argument.
+        self._buffer.set_arg(0, memoryview(self._input))  # pyright: ignore[reportCallIssue, reportArgumentType]
+        self._buffer.set_res(0, memoryview(self._output))  # pyright: ignore[reportCallIssue, reportArgumentType]
 
     def __call__(self, *args) -> np.ndarray:
         for where, value in zip(self._slices, args, strict=True):
