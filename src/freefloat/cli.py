@@ -421,5 +421,18 @@ def _robots() -> int:
     return EXIT_SOLVED
 
 
-if __name__ == "__main__":
+def entry() -> None:
+    """The ``freefloat`` program: :func:`main` in a process of its own.
+
+    Settings that belong to a whole process are made here, not in :func:`main`, which tests
+    and other programs call in theirs: the C allocator keeps freed memory for reuse
+    (:mod:`freefloat.nlp.allocator`).
+    """
+    from freefloat.nlp.allocator import reuse_freed_memory
+
+    reuse_freed_memory()
     raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    entry()
