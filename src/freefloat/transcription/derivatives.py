@@ -457,10 +457,10 @@ def start_deferred_compiles(*, detached: bool = False) -> None:
     Does nothing inside :func:`holding_compiles`.
 
     ``detached``, for a process about to exit (the command line, after its results are
-    written): a forked child digests the Functions and starts the compiles, so that the
-    process does not wait for it (serializing the node Functions for their cache names took
-    0.6 s of the UR5 reach's first run, after its solve). Where a fork is not safe (another
-    thread, not Linux), as without it.
+    written): a forked child serializes the Functions for the background C generation and
+    starts the compiles, so that the process does not wait for it (serializing the UR5 reach's
+    node Functions takes 0.6 s, after its solve). Where a fork is not safe (another thread, not
+    Linux), as without it.
     """
     if _HELD[0] or not _DEFERRED:
         return
