@@ -5,6 +5,9 @@ threads add synchronisation without parallel work. Measured on the UR5 reach of
 ``benchmarks/spatial.py`` (2 cores, ``benchmarks/results/spatial_ur5_1thread.md``): with one
 thread the virtual-machine solve took 27.0 s against 40.7 s with OpenBLAS's default, and IPOPT
 needed 124 iterations against 146 for the same optimum (the factorisations differ in rounding).
+On the 14-joint dual-arm satellite, whose dense fronts are larger, two threads against one,
+alternated in one process on a quiet machine: 49.9 and 31.1 s against 39.1 and 32.4 s, no
+difference beyond the machine's noise.
 
 OpenBLAS reads ``OPENBLAS_NUM_THREADS`` once, when the library loads, which ``import casadi``
 does before any command line code runs; so the count is set through OpenBLAS's own
