@@ -24,6 +24,9 @@ under these variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``check``: ``after`` with ``[method] bounds_between_nodes = "check"`` (the default of
   :func:`freefloat.solve`; the spatial examples set ``"impose"``, so ``after`` imposes the
   bounds between the nodes where a mesh passed them);
+* ``casadi-blas``: ``after`` with ``FREEFLOAT_BLAS=casadi``: MUMPS on the OpenBLAS CasADi's
+  wheel bundles (built for the Core 2) instead of scipy-openblas32
+  (:mod:`freefloat.nlp.native_blas`);
 
 and two states of the compile cache (``FREEFLOAT_CACHE_DIR``, a fresh temporary folder per case
 and variant): ``cold`` (empty) and ``warm`` (the same folder again, after the cold run and after
@@ -99,6 +102,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "vm": {"guess": "linear", "jit": False},
     "min-jerk": {"guess": "min-jerk", "jit": "auto"},
     "check": {"guess": "linear", "jit": "auto", "bounds_between_nodes": "check"},
+    "casadi-blas": {"guess": "linear", "jit": "auto", "env": {"FREEFLOAT_BLAS": "casadi"}},
 }
 CACHES = ("cold", "warm")
 QUICK_CASES = ("iiwa", "ur5")
@@ -231,6 +235,8 @@ def run_one(
     command = [*freefloat_command(), "solve", str(config), "--no-figures"]
     command += ["--out", str(out), "--force"]
     env = dict(os.environ, FREEFLOAT_CACHE_DIR=str(cache))
+    env.pop("FREEFLOAT_BLAS", None)  # the variant's choice, not the caller's
+    env.update(VARIANTS[variant].get("env", {}))
     row: dict[str, Any] = {
         "case": case,
         "variant": variant,
@@ -269,7 +275,7 @@ def freefloat_command() -> list[str]:
     script = Path(sys.executable).with_name("freefloat")
     if script.exists():
         return [str(script)]
-    return [sys.executable, "-c", "from freefloat.cli import main; raise SystemExit(main())"]
+    return [sys.executable, "-c", "from freefloat.cli import entry; entry()"]
 
 
 def fill_cache(case: str) -> dict[str, Any]:
@@ -315,7 +321,9 @@ def markdown(report: dict[str, Any]) -> str:
         'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (compile in the '
         'background, solve in the virtual machine meanwhile); `vm` = `guess = "linear"`, '
         '`jit = false`; `min-jerk` = `guess = "min-jerk"`, `jit = "auto"`; `check` = `after` '
-        'with `bounds_between_nodes = "check"` (the examples set `"impose"`). '
+        'with `bounds_between_nodes = "check"` (the examples set `"impose"`); `casadi-blas` = '
+        "`after` with `FREEFLOAT_BLAS=casadi` (MUMPS on CasADi's bundled OpenBLAS instead of "
+        "scipy-openblas32). "
         "Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
         "after the cold run and its compiles. "
         + (
@@ -356,14 +364,14 @@ def markdown(report: dict[str, Any]) -> str:
             "different local optimum.",
             "",
             "| case | cache | before / after | vm / after | min-jerk / after | check / after | "
-            "max \\|J - J(after)\\| / \\|J(after)\\| |",
-            "|---|---|---:|---:|---:|---:|---:|",
+            "casadi-blas / after | max \\|J - J(after)\\| / \\|J(after)\\| |",
+            "|---|---|---:|---:|---:|---:|---:|---:|",
         ]
         for r in ratios:
             lines.append(
                 f"| {r['case']} | {r['cache']} | {fmt(r['before'], '.2f')} | "
                 f"{fmt(r['vm'], '.2f')} | {fmt(r['min-jerk'], '.2f')} | "
-                f"{fmt(r['check'], '.2f')} | "
+                f"{fmt(r['check'], '.2f')} | {fmt(r['casadi-blas'], '.2f')} | "
                 f"{fmt(r['objective_spread'], '.1e')} |"
             )
     if report.get("fills"):
@@ -390,7 +398,7 @@ def ratio_rows(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
             continue
         row: dict[str, Any] = {"case": case, "cache": cache, "objective_spread": None}
         spreads = []
-        for variant in ("before", "vm", "min-jerk", "check"):
+        for variant in ("before", "vm", "min-jerk", "check", "casadi-blas"):
             row[variant] = None
             other = by_key.get((case, variant, cache))
             if other is None:

@@ -19,6 +19,7 @@ import numpy as np
 from freefloat._core.errors import ProblemDefinitionError, describe
 from freefloat._core.status import Status
 from freefloat.nlp.data import NLP
+from freefloat.nlp.native_blas import use_native_blas
 
 IPOPT_DEFAULTS: dict[str, Any] = {
     "tol": 1e-8,
@@ -391,6 +392,8 @@ class NLPSolver:
                 opts["no_nlp_grad"] = True
             elif not self._expand:
                 opts.update(_split_derivatives(self.nlp))
+            # Before CasADi loads IPOPT's plugin, whose BLAS is fixed once it is loaded.
+            use_native_blas()
             try:
                 self._solvers[warm] = ca.nlpsol("freefloat_nlp", "ipopt", nlp, opts)  # type: ignore[call-overload]
             except RuntimeError as error:

@@ -1,4 +1,7 @@
-"""The thread count of the BLAS under IPOPT's linear solver (CasADi's bundled OpenBLAS).
+"""The thread count of the BLAS under IPOPT's linear solver.
+
+That BLAS is scipy-openblas32 where :mod:`freefloat.nlp.native_blas` could load it, else
+CasADi's bundled OpenBLAS; both are OpenBLAS, set through the same ``openblas_set_num_threads``.
 
 MUMPS factors the KKT matrices of a collocation NLP as many small dense fronts; there, more BLAS
 threads add synchronisation without parallel work. Measured on the UR5 reach of
@@ -7,15 +10,17 @@ thread the virtual-machine solve took 27.0 s against 40.7 s with OpenBLAS's defa
 needed 124 iterations against 146 for the same optimum (the factorisations differ in rounding).
 On the 14-joint dual-arm satellite, whose dense fronts are larger, two threads against one,
 alternated in one process on a quiet machine: 49.9 and 31.1 s against 39.1 and 32.4 s, no
-difference beyond the machine's noise.
+difference beyond the machine's noise; on scipy-openblas32, alternated the same way, IPOPT
+took 56.2 and 60.0 s on two threads against 54.0 and 52.1 s on one.
 
-OpenBLAS reads ``OPENBLAS_NUM_THREADS`` once, when the library loads, which ``import casadi``
-does before any command line code runs; so the count is set through OpenBLAS's own
-``openblas_set_num_threads``, found in CasADi's package folder.
+OpenBLAS reads ``OPENBLAS_NUM_THREADS`` once, when the library loads, which may be before any
+command line code runs; so the count is set through ``openblas_set_num_threads`` of the library
+IPOPT's plugin loads (or will load).
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 from pathlib import Path
@@ -25,8 +30,18 @@ ENVIRONMENT = "OPENBLAS_NUM_THREADS"
 
 
 def _library() -> ctypes.CDLL | None:
+    """The OpenBLAS IPOPT's plugin uses (or will use) in this process."""
     import casadi
 
+    from freefloat.nlp.native_blas import SONAME, use_native_blas
+
+    # First, so that the count is set on the BLAS that will run (and the bundled library,
+    # loaded below, does not take the soname the native one needs).
+    use_native_blas()
+    with contextlib.suppress(OSError):
+        loaded = ctypes.CDLL(SONAME, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+        if hasattr(loaded, "openblas_set_num_threads"):
+            return loaded
     folder = Path(casadi.__file__).parent
     for path in sorted(folder.glob("libcasadi-tp-openblas.so*")):
         try:
@@ -39,7 +54,7 @@ def _library() -> ctypes.CDLL | None:
 
 
 def linear_algebra_threads() -> int | None:
-    """Threads CasADi's OpenBLAS uses now; ``None`` where CasADi has no OpenBLAS of its own."""
+    """Threads the BLAS under MUMPS uses now; ``None`` where CasADi has no OpenBLAS of its own."""
     library = _library()
     if library is None or not hasattr(library, "openblas_get_num_threads"):
         return None
@@ -47,7 +62,7 @@ def linear_algebra_threads() -> int | None:
 
 
 def limit_linear_algebra_threads(threads: int = 1) -> bool:
-    """Run CasADi's OpenBLAS on ``threads`` threads, unless the user set ``OPENBLAS_NUM_THREADS``.
+    """Run the BLAS under MUMPS on ``threads`` threads, unless ``OPENBLAS_NUM_THREADS`` is set.
 
     Returns whether the count was set. A CasADi build linked against another BLAS is left as
     it is (``False``).

@@ -29,29 +29,11 @@ from pathlib import Path
 import casadi as ca
 
 from freefloat._core.errors import SolverError, describe
+from freefloat._core.toolchain import cache_directory, find_compiler
 
 DEFAULT_FLAGS = ("-O1",)
 """Compiler flags. ``-O1``: measured on the 7-joint node Hessian, ``-O0`` compiles in 8 s but
 runs 2.7x slower; ``-O2`` takes 8x longer to compile (259 s) for no gain."""
-
-
-def cache_directory(configured: str | os.PathLike[str] | None = None) -> Path:
-    """Where compiled libraries live: ``configured``, else ``$FREEFLOAT_CACHE_DIR``, else
-    ``$XDG_CACHE_HOME/freefloat/jit`` (``~/.cache/freefloat/jit``)."""
-    if configured is not None:
-        return Path(configured)
-    if os.environ.get("FREEFLOAT_CACHE_DIR"):
-        return Path(os.environ["FREEFLOAT_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "freefloat" / "jit"
-
-
-def find_compiler() -> str | None:
-    """The C compiler to use: ``$CC``, else ``cc``, ``gcc`` or ``clang`` on the PATH."""
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return candidate
-    return None
 
 
 def library_path(function: ca.Function, flags: Sequence[str], directory: Path) -> Path:
