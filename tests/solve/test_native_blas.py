@@ -178,3 +178,20 @@ def test_state_is_none_until_asked(monkeypatch):
     state = native_blas.use_native_blas()
     assert state == native_blas.NativeBlas(False, "FREEFLOAT_BLAS=casadi")
     assert native_blas.native_blas_state() is state
+
+
+_THREADS = """
+from freefloat.nlp.threads import limit_linear_algebra_threads, linear_algebra_threads
+assert limit_linear_algebra_threads(1)
+result.update(threads=linear_algebra_threads())
+"""
+
+
+@needs_toolchain
+def test_the_programs_thread_count_reaches_the_native_blas(tmp_path):
+    """The command line's one BLAS thread is set on the library MUMPS gets, which the thread
+    setting itself makes the native one when it comes first."""
+    result = _run("fresh", _THREADS, tmp_path)  # OPENBLAS_NUM_THREADS unset there
+    assert result["active"], result["reason"]
+    assert "DYNAMIC_ARCH" in result["config"]
+    assert result["threads"] == 1
