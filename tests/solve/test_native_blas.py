@@ -195,3 +195,11 @@ def test_the_programs_thread_count_reaches_the_native_blas(tmp_path):
     assert result["active"], result["reason"]
     assert "DYNAMIC_ARCH" in result["config"]
     assert result["threads"] == 1
+
+
+def test_another_machine_keeps_the_bundled_blas(monkeypatch):
+    monkeypatch.setattr(native_blas.platform, "machine", lambda: "aarch64")
+    monkeypatch.delenv("FREEFLOAT_BLAS", raising=False)
+    state = native_blas._activate(None)
+    assert not state.active
+    assert "only on x86-64 Linux" in state.reason

@@ -16,9 +16,9 @@ for is the one it gets. :func:`use_native_blas` therefore compiles, once per Cas
 scipy-openblas32 version and cached next to the compiled derivatives, a small library with the
 soname ``libcasadi-tp-openblas.so.0`` whose every BLAS and LAPACK entry point is one jump to the
 same routine of scipy-openblas32, and loads it before the first IPOPT solver exists. Where that
-is not possible (not Linux, no C compiler or ``nm``, no scipy-openblas32, CasADi's own OpenBLAS
-already loaded, a plugin needing an entry point the other library lacks) nothing changes and
-the reason is kept in :class:`NativeBlas`.
+is not possible (not x86-64 Linux, no C compiler or ``nm``, no scipy-openblas32, CasADi's own
+OpenBLAS already loaded, a plugin needing an entry point the other library lacks) nothing
+changes and the reason is kept in :class:`NativeBlas`.
 
 Set ``FREEFLOAT_BLAS=casadi`` to keep CasADi's bundled OpenBLAS.
 """
@@ -28,6 +28,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -104,8 +105,11 @@ def _activate(cache_dir: str | os.PathLike[str] | None) -> NativeBlas:
     choice = os.environ.get(ENVIRONMENT, "").strip().lower()
     if choice == "casadi":
         return NativeBlas(False, f"{ENVIRONMENT}=casadi")
-    if not sys.platform.startswith("linux"):
-        return NativeBlas(False, f"only on Linux (this is {sys.platform})")
+    if not sys.platform.startswith("linux") or platform.machine() != "x86_64":
+        # The forwarding stubs are x86-64 jumps, the soname rule the dynamic linker's.
+        return NativeBlas(
+            False, f"only on x86-64 Linux (this is {sys.platform}, {platform.machine()})"
+        )
     bundled = _bundled_openblas()
     if bundled is None:
         return NativeBlas(False, f"CasADi has no {SONAME} of its own")
