@@ -397,3 +397,18 @@ def test_node_libraries_are_named_after_their_recipe_without_serializing_them():
     hessian = node_derivatives.node_functions(_double_integrator(gain=3.0)).hessian
     jit.library_path(hessian, jit.DEFAULT_FLAGS, jit.cache_directory("unused"))
     assert id(hessian) not in jit._SERIALIZED
+
+
+def test_the_recipe_of_the_node_code_ignores_its_documentation():
+    """Editing a docstring or comment of the module that builds the node Functions keeps the
+    libraries' names (no recompile); editing its code does not."""
+    from freefloat.transcription.derivatives import code_digest
+
+    code = 'def f(x):\n    """Twice x."""\n    return 2 * x\n\nLIMIT = 3\n"""The limit."""\n'
+    documented = (
+        '"""A module."""\n\n\ndef f(x):\n    """Twice x, said otherwise\n    on two lines."""\n'
+        "    # why: a comment\n    return 2 * x\n\n\nLIMIT = 3\n"
+    )
+    assert code_digest(code) == code_digest(documented)
+    assert code_digest(code) != code_digest(code.replace("2 * x", "3 * x"))
+    assert code_digest(code) != code_digest(code.replace("LIMIT = 3", "LIMIT = 4"))

@@ -25,6 +25,7 @@ events, linkages) depend on a handful of variables and are left to CasADi.
 
 from __future__ import annotations
 
+import ast
 import atexit
 import contextlib
 import contextvars
@@ -325,7 +326,8 @@ def node_functions(phase: Phase) -> NodeFunctions:
 
     Their compiled libraries are named after a recipe (:func:`freefloat.transcription.jit.
     name_by_recipe`): :func:`_build_node_functions` makes them from the phase's dynamics Function,
-    its sizes, name and free times alone, so those and this module's source determine them.
+    its sizes, name and free times alone, so those and this module's code determine them
+    (:func:`code_digest`: its documentation does not).
     """
     if phase not in _CACHE:
         functions = _build_node_functions(phase)
@@ -341,14 +343,29 @@ def _node_recipe(phase: Phase) -> str:
     shape = (phase.name, phase.n_states, phase.n_controls, phase.n_parameters)
     times = (bool(phase.free_t0), bool(phase.free_tf))
     dynamics = phase.functions.continuous.serialize()
-    digest = hashlib.sha256(_builder_source()).hexdigest()
-    return f"{digest}:{shape!r}:{times!r}:{dynamics}"
+    return f"{_builder_digest()}:{shape!r}:{times!r}:{dynamics}"
 
 
 @functools.cache
-def _builder_source() -> bytes:
-    """This module's source: the code that builds the node Functions."""
-    return Path(__file__).read_bytes()
+def _builder_digest() -> str:
+    """A digest of this module's code, the code that builds the node Functions."""
+    return code_digest(Path(__file__).read_text(encoding="utf-8"))
+
+
+class _WithoutDocstrings(ast.NodeTransformer):
+    def visit_Expr(self, node: ast.Expr) -> ast.Expr | None:
+        # A bare string statement (a docstring, or one after an assignment) does nothing.
+        if isinstance(node.value, ast.Constant) and isinstance(node.value.value, str):
+            return None
+        return node
+
+
+def code_digest(source: str) -> str:
+    """A digest of what ``source`` does: its syntax tree without docstrings, comments, layout
+    or line numbers, so that editing the documentation of the code that builds the node
+    Functions does not rename (and so recompile) every robot's libraries."""
+    tree = _WithoutDocstrings().visit(ast.parse(source))
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()
 
 
 _COMPILED: weakref.WeakKeyDictionary[Phase, dict[tuple, NodeFunctions]] = (
