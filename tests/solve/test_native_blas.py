@@ -203,3 +203,12 @@ def test_another_machine_keeps_the_bundled_blas(monkeypatch):
     state = native_blas._activate(None)
     assert not state.active
     assert "only on x86-64 Linux" in state.reason
+
+
+def test_a_misspelt_choice_keeps_casadis_blas_and_says_so(monkeypatch):
+    monkeypatch.setenv("FREEFLOAT_BLAS", "casdi")
+    with pytest.warns(UserWarning, match="FREEFLOAT_BLAS") as caught:
+        state = native_blas._activate(None)
+    assert not state.active
+    message = str(caught[0].message)
+    assert "'casdi'" in message and '"native"' in message and "casadi" in message

@@ -33,9 +33,11 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+from freefloat._core.errors import describe
 from freefloat._core.toolchain import cache_directory, find_compiler
 
 ENVIRONMENT = "FREEFLOAT_BLAS"
@@ -105,6 +107,16 @@ def _activate(cache_dir: str | os.PathLike[str] | None) -> NativeBlas:
     choice = os.environ.get(ENVIRONMENT, "").strip().lower()
     if choice == "casadi":
         return NativeBlas(False, f"{ENVIRONMENT}=casadi")
+    if choice not in ("", "native"):
+        reason = describe(
+            f"environment variable {ENVIRONMENT}",
+            '"native" (the default) or "casadi"',
+            repr(os.environ[ENVIRONMENT]),
+            f"unset it, or set {ENVIRONMENT}=casadi to keep CasADi's bundled OpenBLAS; "
+            "CasADi's is kept for now.",
+        )
+        warnings.warn(reason, stacklevel=3)
+        return NativeBlas(False, reason)
     if not sys.platform.startswith("linux") or platform.machine() != "x86_64":
         # The forwarding stubs are x86-64 jumps, the soname rule the dynamic linker's.
         return NativeBlas(
