@@ -81,7 +81,8 @@ def test_summary_schema(directory, run):
     expected["config"]["method"]["max_wall_time"] = None  # strict JSON: inf is written as null
     assert data == json.loads(json.dumps(expected, allow_nan=False))
     assert data["status"] == "solved" and data["success"] is True
-    assert set(data["versions"]) == {"freefloat", "casadi", "ipopt", "python"}
+    assert set(data["versions"]) == {"freefloat", "casadi", "ipopt", "blas", "python"}
+    assert "OpenBLAS" in data["versions"]["blas"] or "openblas" in data["versions"]["blas"]
     assert all(isinstance(v, str) and v for v in data["versions"].values())
     assert data["versions"]["ipopt"] != "unknown"
     assert data["method"] == "radau/hp-adaptive"

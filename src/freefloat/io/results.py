@@ -45,6 +45,7 @@ from freefloat._version import __version__
 from freefloat.io.atomic import write_json, write_text
 from freefloat.io.build import bounds_from
 from freefloat.io.run import Run
+from freefloat.nlp.native_blas import blas_description
 from freefloat.planning.capture import Capture, capture_report
 from freefloat.planning.detumble import detumble_report
 from freefloat.refinement.between_nodes import BetweenNodes, check_simulation
@@ -56,11 +57,13 @@ DENSE_POINTS = 501
 
 
 def versions() -> dict[str, str]:
-    """Versions of freefloat, casadi, IPOPT (the library bundled with casadi) and Python."""
+    """Versions of freefloat, casadi, IPOPT (the library bundled with casadi) and Python, and
+    the BLAS its linear solver ran on (:mod:`freefloat.nlp.native_blas`)."""
     return {
         "freefloat": __version__,
         "casadi": ca.__version__,
         "ipopt": _ipopt_version(),
+        "blas": blas_description(),
         "python": platform.python_version(),
     }
 

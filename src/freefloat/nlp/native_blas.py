@@ -103,6 +103,18 @@ def native_blas_state() -> NativeBlas | None:
     return _STATE
 
 
+def blas_description() -> str:
+    """The BLAS under MUMPS in this process, in words, for a results file's provenance."""
+    state = _STATE
+    if state is None:
+        return "not chosen yet (no IPOPT solver created)"
+    if state.active:
+        from importlib.metadata import version
+
+        return f"scipy-openblas32 {version('scipy-openblas32')} ({state.core} kernels)"
+    return f"CasADi's bundled OpenBLAS ({state.reason})"
+
+
 def _activate(cache_dir: str | os.PathLike[str] | None) -> NativeBlas:
     choice = os.environ.get(ENVIRONMENT, "").strip().lower()
     if choice == "casadi":
