@@ -412,3 +412,43 @@ def test_the_recipe_of_the_node_code_ignores_its_documentation():
     assert code_digest(code) == code_digest(documented)
     assert code_digest(code) != code_digest(code.replace("2 * x", "3 * x"))
     assert code_digest(code) != code_digest(code.replace("LIMIT = 3", "LIMIT = 4"))
+
+
+@needs_compiler
+def test_cached_libraries_load_without_building_the_node_graphs(tmp_path, monkeypatch):
+    """A process that finds a phase's libraries and pattern file cached evaluates the compiled
+    code without building the SX node Functions, and gets the same derivatives."""
+    from freefloat.transcription import node_builder
+
+    options = ff.Derivatives(jit=True, cache_dir=tmp_path)
+    mesh = ff.Mesh.uniform(3, 4)
+    first = transcribe(problems.get("free_flying_robot").build(), mesh, derivatives=options)
+    assert len(list(tmp_path.glob("*_node_pattern_*.npz"))) == 1
+
+    def no_build(phase):
+        raise AssertionError("the node Functions were built although their libraries are cached")
+
+    monkeypatch.setattr(node_builder, "_build_node_functions", no_build)
+    problem = problems.get("free_flying_robot").build()  # new phases: nothing cached in memory
+    assert node_derivatives.compiled_in_cache(problem.phases[0], options)
+    again = transcribe(problem, mesh, derivatives=options)
+    for ours, theirs in zip(_values(again.nlp), _values(first.nlp), strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+@needs_compiler
+def test_a_pattern_file_that_does_not_fit_its_libraries_is_ignored(tmp_path):
+    options = ff.Derivatives(jit=True, cache_dir=tmp_path)
+    mesh = ff.Mesh.uniform(2, 3)
+    reference = transcribe(problems.get("goddard").build(), mesh, derivatives=options)
+    (pattern,) = tmp_path.glob("*_node_pattern_*.npz")
+    with np.load(pattern) as data:
+        fields = dict(data)
+    fields["hessian_rows"] = fields["hessian_rows"][:-1]  # one nonzero short
+    fields["hessian_cols"] = fields["hessian_cols"][:-1]
+    np.savez(pattern, **fields)
+    problem = problems.get("goddard").build()
+    assert not node_derivatives.compiled_in_cache(problem.phases[0], options)
+    again = transcribe(problem, mesh, derivatives=options)  # builds the graphs instead
+    for ours, theirs in zip(_values(again.nlp), _values(reference.nlp), strict=True):
+        np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13)

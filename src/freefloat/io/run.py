@@ -29,6 +29,7 @@ from freefloat.planning.capture import Capture
 from freefloat.planning.size import estimate_cost
 from freefloat.transcription.derivatives import (
     compile_deferred,
+    compiled_in_cache,
     compiles,
     compiling,
     defers_compile,
@@ -204,6 +205,8 @@ def _announce_builds(
     if setup.derivatives.method != "nodes":
         return
     phase = problem.phases[0]
+    if compiled_in_cache(phase, setup.derivatives):
+        return  # loaded in a moment, nothing built
     cost = estimate_cost(robot.n_joints, robot.planar, points=max(1, setup.mesh.n_points))
     if cost.slow:
         say(f"building the node derivatives ({robot.n_joints} joints): expect {cost.summary()}")

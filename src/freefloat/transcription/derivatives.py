@@ -57,6 +57,7 @@ from freefloat.transcription.node_builder import NodeFunctions as NodeFunctions
 from freefloat.transcription.node_builder import code_digest as code_digest
 from freefloat.transcription.node_builder import derivative_size as derivative_size
 from freefloat.transcription.node_builder import node_functions as node_functions
+from freefloat.transcription.node_cache import cached_compiled, save_pattern
 
 DERIVATIVE_METHODS = ("nodes", "graph")
 """Values of :attr:`Derivatives.method`."""
@@ -269,16 +270,22 @@ def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
     transcribed after the compile has finished uses the compiled code (measured on the 6-joint
     vendor arm: a blocking compile made the first solve 80x slower than the virtual machine).
     """
-    functions = node_functions(phase)
     if options.jit is False:
-        return functions
+        return node_functions(phase)
     key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
     compiled = _COMPILED.setdefault(phase, {})
     if key in compiled:
         return compiled[key]
+    found = cached_compiled(phase, options.flags, options.cache_dir)
+    if found is not None:
+        compiled[key] = found
+        return found
+    functions = node_functions(phase)
     triple = functions.compiled_set
     if options.jit == "auto":
         return _in_the_background(phase, functions, triple, key, options)
+    # For the next process: with the libraries, this finds them without building the graphs.
+    save_pattern(phase, functions, options.cache_dir)
     begin = time.perf_counter()
     compiled[key] = functions.with_compiled(
         _jit.compile_functions(triple, flags=options.flags, directory=options.cache_dir)
@@ -301,6 +308,7 @@ def _in_the_background(
         size = derivative_size(functions)
         if size < JIT_AUTO_INSTRUCTIONS and not cached:
             return functions
+        save_pattern(phase, functions, options.cache_dir)
         if not cached and defers_compile():
             if not _DEFERRED:
                 # Whoever forgets to start it (an interrupted solve, a held caller that raised):
@@ -432,11 +440,29 @@ def compiles(phase: Phase, options: Derivatives) -> bool:
     key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
     if key in _COMPILED.get(phase, {}) or key in _PENDING.get(phase, {}):
         return False
+    if compiled_in_cache(phase, options):
+        return False
     functions = node_functions(phase)
     triple = functions.compiled_set
     if _jit.is_cached(triple, options.flags, options.cache_dir):
         return False
     return options.jit is True or derivative_size(functions) >= JIT_AUTO_INSTRUCTIONS
+
+
+def compiled_in_cache(phase: Phase, options: Derivatives) -> bool:
+    """True when ``phase``'s compiled node Functions load from the cache without building the
+    SX graphs (:func:`freefloat.transcription.node_cache.cached_compiled`); they are then what
+    :func:`evaluated_functions` returns."""
+    if options.method != "nodes" or options.jit is False:
+        return False
+    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    compiled = _COMPILED.setdefault(phase, {})
+    if key not in compiled:
+        found = cached_compiled(phase, options.flags, options.cache_dir)
+        if found is None:
+            return False
+        compiled[key] = found
+    return compiled[key].code == COMPILED_CODE
 
 
 @dataclass

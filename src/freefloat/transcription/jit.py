@@ -74,16 +74,49 @@ def name_by_recipe(function: ca.Function, recipe: str) -> None:
 def _digest(function: ca.Function, flags: tuple[str, ...]) -> str:
     key = (id(function), flags)
     if key not in _DIGESTS:
-        digest = hashlib.sha256()
         content = (
             "recipe:" + _RECIPES[id(function)][1]
             if id(function) in _RECIPES
             else _serialized(function)
         )
-        for part in (ca.CasadiMeta.version(), " ".join(flags), content):
-            digest.update(part.encode())
-        _DIGESTS[key] = (function, digest.hexdigest()[:20])
+        _DIGESTS[key] = (function, _content_digest(content, flags))
     return _DIGESTS[key][1]
+
+
+def _content_digest(content: str, flags: Sequence[str]) -> str:
+    digest = hashlib.sha256()
+    for part in (ca.CasadiMeta.version(), " ".join(flags), content):
+        digest.update(part.encode())
+    return digest.hexdigest()[:20]
+
+
+def recipe_library_path(name: str, recipe: str, flags: Sequence[str], directory: Path) -> Path:
+    """The cache file a Function called ``name`` and named after ``recipe``
+    (:func:`name_by_recipe`) has, found without building the Function."""
+    return directory / f"{name}_{_content_digest('recipe:' + recipe, tuple(flags))}.so"
+
+
+def recipe_file(stem: str, recipe: str, suffix: str, directory: Path) -> Path:
+    """A cache file of data that goes with libraries named after ``recipe`` (any flags)."""
+    return directory / f"{stem}_{_content_digest('data:' + recipe, ())}{suffix}"
+
+
+def write_cache_file(path: Path, data: bytes) -> bool:
+    """Write ``data`` to ``path`` atomically (a temporary name, then a rename); False when the
+    cache folder cannot be written (the file only saves work, so nothing is raised)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, partial = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        try:
+            with os.fdopen(handle, "wb") as out:
+                out.write(data)
+            os.replace(partial, path)
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(partial)
+    except OSError:
+        return False
+    return True
 
 
 def compile_functions(
