@@ -27,6 +27,9 @@ under these variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``casadi-blas``: ``after`` with ``FREEFLOAT_BLAS=casadi``: MUMPS on the OpenBLAS CasADi's
   wheel bundles (built for the Core 2) instead of scipy-openblas32
   (:mod:`freefloat.nlp.native_blas`);
+* ``tight-warm``: ``after`` without the configs' ``warm_start_*`` IPOPT options, so that the
+  refined meshes are warm-started at freefloat's defaults (1e-9 inside the bounds) instead of
+  1e-6;
 
 and two states of the compile cache (``FREEFLOAT_CACHE_DIR``, a fresh temporary folder per case
 and variant): ``cold`` (empty) and ``warm`` (the same folder again, after the cold run and after
@@ -103,7 +106,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "min-jerk": {"guess": "min-jerk", "jit": "auto"},
     "check": {"guess": "linear", "jit": "auto", "bounds_between_nodes": "check"},
     "casadi-blas": {"guess": "linear", "jit": "auto", "env": {"FREEFLOAT_BLAS": "casadi"}},
+    "tight-warm": {"guess": "linear", "jit": "auto", "drop_ipopt_prefix": "warm_start_"},
 }
+COMPARED = tuple(v for v in VARIANTS if v != "after")
+"""The variants the ratio table sets against ``after``."""
 CACHES = ("cold", "warm")
 QUICK_CASES = ("iiwa", "ur5")
 
@@ -144,6 +150,10 @@ def variant_config(source: Path, variant: str) -> dict[str, Any]:
     data.setdefault("method", {})["jit"] = keys["jit"]
     if "bounds_between_nodes" in keys:
         data["method"]["bounds_between_nodes"] = keys["bounds_between_nodes"]
+    if "drop_ipopt_prefix" in keys:
+        ipopt = data.get("ipopt", {})
+        for key in [k for k in ipopt if k.startswith(keys["drop_ipopt_prefix"])]:
+            del ipopt[key]
     robot = data.get("robot", {})
     if "urdf" in robot and not Path(robot["urdf"]).is_absolute():
         # The config is written elsewhere; a relative URDF path is relative to its own file.
@@ -323,7 +333,8 @@ def markdown(report: dict[str, Any]) -> str:
         '`jit = false`; `min-jerk` = `guess = "min-jerk"`, `jit = "auto"`; `check` = `after` '
         'with `bounds_between_nodes = "check"` (the examples set `"impose"`); `casadi-blas` = '
         "`after` with `FREEFLOAT_BLAS=casadi` (MUMPS on CasADi's bundled OpenBLAS instead of "
-        "scipy-openblas32). "
+        "scipy-openblas32); `tight-warm` = `after` without the configs' `warm_start_*` IPOPT "
+        "options (refined meshes warm-started 1e-9 inside the bounds instead of 1e-6). "
         "Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
         "after the cold run and its compiles. "
         + (
@@ -363,16 +374,16 @@ def markdown(report: dict[str, Any]) -> str:
             "|J(after)|: the variants should reach the same optimum; a large value is a "
             "different local optimum.",
             "",
-            "| case | cache | before / after | vm / after | min-jerk / after | check / after | "
-            "casadi-blas / after | max \\|J - J(after)\\| / \\|J(after)\\| |",
-            "|---|---|---:|---:|---:|---:|---:|---:|",
+            "| case | cache | "
+            + " | ".join(f"{v} / after" for v in COMPARED)
+            + " | max \\|J - J(after)\\| / \\|J(after)\\| |",
+            "|---|---|" + "---:|" * (len(COMPARED) + 1),
         ]
         for r in ratios:
             lines.append(
-                f"| {r['case']} | {r['cache']} | {fmt(r['before'], '.2f')} | "
-                f"{fmt(r['vm'], '.2f')} | {fmt(r['min-jerk'], '.2f')} | "
-                f"{fmt(r['check'], '.2f')} | {fmt(r['casadi-blas'], '.2f')} | "
-                f"{fmt(r['objective_spread'], '.1e')} |"
+                f"| {r['case']} | {r['cache']} | "
+                + " | ".join(fmt(r[v], ".2f") for v in COMPARED)
+                + f" | {fmt(r['objective_spread'], '.1e')} |"
             )
     if report.get("fills"):
         lines += [
@@ -398,7 +409,7 @@ def ratio_rows(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
             continue
         row: dict[str, Any] = {"case": case, "cache": cache, "objective_spread": None}
         spreads = []
-        for variant in ("before", "vm", "min-jerk", "check", "casadi-blas"):
+        for variant in COMPARED:
             row[variant] = None
             other = by_key.get((case, variant, cache))
             if other is None:
