@@ -365,6 +365,8 @@ def markdown(report: dict[str, Any]) -> str:
             f"{r['status']} |"
         )
     ratios = ratio_rows(report["runs"])
+    run_variants = {r["variant"] for r in report["runs"]}
+    compared = [v for v in COMPARED if v in run_variants]
     if ratios:
         lines += [
             "",
@@ -375,14 +377,14 @@ def markdown(report: dict[str, Any]) -> str:
             "different local optimum.",
             "",
             "| case | cache | "
-            + " | ".join(f"{v} / after" for v in COMPARED)
+            + " | ".join(f"{v} / after" for v in compared)
             + " | max \\|J - J(after)\\| / \\|J(after)\\| |",
-            "|---|---|" + "---:|" * (len(COMPARED) + 1),
+            "|---|---|" + "---:|" * (len(compared) + 1),
         ]
         for r in ratios:
             lines.append(
                 f"| {r['case']} | {r['cache']} | "
-                + " | ".join(fmt(r[v], ".2f") for v in COMPARED)
+                + " | ".join(fmt(r[v], ".2f") for v in compared)
                 + f" | {fmt(r['objective_spread'], '.1e')} |"
             )
     if report.get("fills"):
