@@ -36,6 +36,8 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
                        default "auto"), threads (an integer or "auto", the default),
+                       batch (1, 4, 8 or "auto", the default: nodes per call of the
+                       compiled code, docs/user-guide.md),
                        bounds_between_nodes ("check" | "impose", docs/refinement.md)
     [method.initial_mesh] intervals, degree
     [method.options]   refiner options (e.g. r_max)
@@ -169,6 +171,7 @@ _METHOD_KEYS = (
     "derivatives",
     "jit",
     "threads",
+    "batch",
     "bounds_between_nodes",
 )
 _MESH_KEYS = ("intervals", "degree")
@@ -209,6 +212,7 @@ class MethodConfig:
     derivatives: str = "nodes"
     jit: bool | str = "auto"
     threads: int | str = "auto"
+    batch: int | str = "auto"
     bounds_between_nodes: str = "check"
 
 
@@ -1092,6 +1096,17 @@ class _Reader:
             values["threads"] = (
                 threads if threads == "auto" else self.integer(threads, "method.threads", 1, 256)
             )
+        if "batch" in table:
+            batch = table["batch"]
+            if batch != "auto" and (isinstance(batch, bool) or batch not in (1, 4, 8)):
+                raise self.fail(
+                    "method.batch",
+                    '1, 4, 8 or "auto"',
+                    batch,
+                    'e.g. batch = "auto" (the default: the widest this processor runs), or '
+                    "batch = 1 for scalar compiled code.",
+                )
+            values["batch"] = batch
         if "bounds_between_nodes" in table:
             values["bounds_between_nodes"] = self.string(
                 table["bounds_between_nodes"], "method.bounds_between_nodes", ("check", "impose")

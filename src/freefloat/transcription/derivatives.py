@@ -46,6 +46,7 @@ from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
 from freefloat.ocp import Phase
 from freefloat.transcription import jit as _jit
+from freefloat.transcription import simd as _simd
 from freefloat.transcription.blocks import ConstraintBlock
 from freefloat.transcription.layout import PhaseLayout
 
@@ -78,6 +79,9 @@ cores (``benchmarks/results/spatial.md``): with the compiler beside it, even at 
 with one BLAS thread, the UR5 reach's first solve took 46 s against 27 s in the virtual machine
 alone, and the 7-DOF reach's 105 s against 71 s."""
 
+
+AUTO_BATCH = "auto"
+"""``Derivatives(batch="auto")``: the widest batch of nodes this machine's vectors hold."""
 
 AUTO_THREADS = "auto"
 """``Derivatives(threads="auto")``: threads chosen by what evaluates the nodes."""
@@ -153,8 +157,16 @@ class Derivatives:
         usable cores (at most :data:`AUTO_THREADS_MAX`) while the nodes run in CasADi's
         virtual machine, 1 once they run compiled, and 1 inside
         :func:`single_threaded` (a sweep's cases); see :func:`node_threads`.
+    batch : int or "auto"
+        Nodes one call of the compiled code evaluates, side by side in the processor's vector
+        registers (:mod:`freefloat.transcription.simd`): 1 (scalar code), 4 (AVX2) or 8
+        (AVX-512) where the processor has them. ``"auto"`` (default): the widest this
+        machine runs (:func:`freefloat.transcription.simd.native_batch`). The results are the
+        scalar code's to the last bit; measured on the 7-joint satellite arm's node Hessian,
+        3.3x faster in batches of 4 and 4.6x in batches of 8.
     flags : tuple of str
-        Compiler flags (default :data:`freefloat.transcription.jit.DEFAULT_FLAGS`).
+        Compiler flags (default :data:`freefloat.transcription.jit.DEFAULT_FLAGS`); a batch
+        adds its vector instruction set's.
     cache_dir : str or path, optional
         Cache of compiled libraries (default: ``$FREEFLOAT_CACHE_DIR`` or
         ``~/.cache/freefloat/jit``).
@@ -163,6 +175,7 @@ class Derivatives:
     method: str = "nodes"
     jit: bool | str = False
     threads: int | str = 1
+    batch: int | str = AUTO_BATCH
     flags: tuple[str, ...] = _jit.DEFAULT_FLAGS
     cache_dir: str | os.PathLike[str] | None = None
 
@@ -188,6 +201,7 @@ class Derivatives:
                 expected='an int >= 1 or "auto"',
                 fix='e.g. threads=2 or threads="auto".',
             )
+        _check_batch(self.batch)
         if isinstance(self.flags, str):
             flags: tuple = (self.flags,)
         else:
@@ -200,6 +214,55 @@ class Derivatives:
                 describe("derivatives: flags", "compiler flags as strings", repr(self.flags))
             )
         object.__setattr__(self, "flags", flags)
+
+
+def _check_batch(batch: object) -> None:
+    if batch == AUTO_BATCH:
+        return
+    widths = sorted({1, *_simd.WIDTHS})
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch not in widths:
+        raise ProblemDefinitionError(
+            describe(
+                "derivatives: batch",
+                f'one of {", ".join(map(str, widths))} or "auto"',
+                repr(batch),
+                'use batch="auto" (the widest this machine runs) or batch=1 (scalar code).',
+            )
+        )
+    if not _simd.supported(batch):
+        feature = _simd.WIDTHS[batch][0].upper()
+        raise ProblemDefinitionError(
+            describe(
+                "derivatives: batch",
+                f"a batch this processor runs (batch={batch} needs {feature})",
+                f"{batch}, on a processor without {feature}",
+                f'use batch="auto" (here {_simd.native_batch().width}) or batch=1.',
+            )
+        )
+
+
+def _batch(options: Derivatives) -> _simd.Batch:
+    """The batch ``options`` compile for (``"auto"``: this machine's widest)."""
+    if options.batch == AUTO_BATCH:
+        return _simd.native_batch()
+    return _simd.batch_of(int(options.batch))
+
+
+def _code(options: Derivatives) -> tuple[tuple[str, ...], int]:
+    """The compiler flags (the batch's included) and the batch width of ``options``' code."""
+    batch = _batch(options)
+    return (*options.flags, *batch.flags), batch.width
+
+
+def _compile_options(options: Derivatives) -> dict:
+    """The keyword arguments of :mod:`.jit`'s functions for ``options``."""
+    flags, width = _code(options)
+    return {"flags": flags, "directory": options.cache_dir, "batch": width}
+
+
+def _code_key(options: Derivatives) -> tuple:
+    """What names a phase's compiled copy: its code and the cache it lives in."""
+    return (*_code(options), str(_jit.cache_directory(options.cache_dir)))
 
 
 def as_derivatives(value: Derivatives | str | None) -> Derivatives:
@@ -272,11 +335,11 @@ def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
     """
     if options.jit is False:
         return node_functions(phase)
-    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    key = _code_key(options)
     compiled = _COMPILED.setdefault(phase, {})
     if key in compiled:
         return compiled[key]
-    found = cached_compiled(phase, options.flags, options.cache_dir)
+    found = cached_compiled(phase, *_code(options), options.cache_dir)
     if found is not None:
         compiled[key] = found
         return found
@@ -288,7 +351,7 @@ def evaluated_functions(phase: Phase, options: Derivatives) -> NodeFunctions:
     save_pattern(phase, functions, options.cache_dir)
     begin = time.perf_counter()
     compiled[key] = functions.with_compiled(
-        _jit.compile_functions(triple, flags=options.flags, directory=options.cache_dir)
+        _jit.compile_functions(triple, **_compile_options(options))
     )
     # The wait belongs to this mesh only; later meshes find the cached copy.
     return dataclasses.replace(compiled[key], compile_time=time.perf_counter() - begin)
@@ -303,7 +366,7 @@ def _in_the_background(
 ) -> NodeFunctions:
     """``jit="auto"``: the compiled Functions when ready, else the VM (starting the compile)."""
     pending = _PENDING.setdefault(phase, {})
-    cached = _jit.is_cached(triple, options.flags, options.cache_dir)
+    cached = _jit.is_cached(triple, **_compile_options(options))
     if key not in pending:
         size = derivative_size(functions)
         if size < JIT_AUTO_INSTRUCTIONS and not cached:
@@ -317,9 +380,7 @@ def _in_the_background(
             _DEFERRED[(phase, key)] = (triple, options)
             return functions
         try:
-            pending[key] = _jit.start_compile(
-                triple, flags=options.flags, directory=options.cache_dir
-            )
+            pending[key] = _jit.start_compile(triple, **_compile_options(options))
         except SolverError as error:
             return _fall_back(pending, key, functions, error)
     job = pending[key]
@@ -352,7 +413,7 @@ def holding_compiles() -> Iterator[None]:
 
 def compile_deferred(phase: Phase, options: Derivatives) -> bool:
     """Whether a compile of ``phase``'s node Functions waits for the end of the run."""
-    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    key = _code_key(options)
     return (phase, key) in _DEFERRED
 
 
@@ -397,9 +458,7 @@ def _start_deferred() -> None:
         if key in pending:
             continue
         try:
-            pending[key] = _jit.start_compile(
-                triple, flags=options.flags, directory=options.cache_dir
-            )
+            pending[key] = _jit.start_compile(triple, **_compile_options(options))
         except SolverError as error:
             pending[key] = None
             warnings.warn(
@@ -421,7 +480,7 @@ def _fall_back(
 
 def compiling(phase: Phase, options: Derivatives) -> _jit.PendingCompile | None:
     """The background compile ``jit="auto"`` runs for ``phase``, while it runs (else None)."""
-    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    key = _code_key(options)
     job = _PENDING.get(phase, {}).get(key)
     return job if job is not None and not job.done() else None
 
@@ -437,14 +496,14 @@ def compiles(phase: Phase, options: Derivatives) -> bool:
     """
     if options.method != "nodes" or options.jit is False:
         return False
-    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    key = _code_key(options)
     if key in _COMPILED.get(phase, {}) or key in _PENDING.get(phase, {}):
         return False
     if compiled_in_cache(phase, options):
         return False
     functions = node_functions(phase)
     triple = functions.compiled_set
-    if _jit.is_cached(triple, options.flags, options.cache_dir):
+    if _jit.is_cached(triple, **_compile_options(options)):
         return False
     return options.jit is True or derivative_size(functions) >= JIT_AUTO_INSTRUCTIONS
 
@@ -455,10 +514,10 @@ def compiled_in_cache(phase: Phase, options: Derivatives) -> bool:
     :func:`evaluated_functions` returns."""
     if options.method != "nodes" or options.jit is False:
         return False
-    key = (options.flags, str(_jit.cache_directory(options.cache_dir)))
+    key = _code_key(options)
     compiled = _COMPILED.setdefault(phase, {})
     if key not in compiled:
-        found = cached_compiled(phase, options.flags, options.cache_dir)
+        found = cached_compiled(phase, *_code(options), options.cache_dir)
         if found is None:
             return False
         compiled[key] = found
@@ -640,19 +699,18 @@ def _evaluated_nodes(
         local = ca.reshape(z_padded[index.ravel().tolist()], fn.n_local, n_nodes)
         s = ca.DM(ph.node_s).T
         c = ca.DM(ph.constants)
-        out.jacobian.append(ca.vec(_map(fn.jacobian, n_nodes, threads)(local, s, c)))
-        r = ca.vec(_map(fn.values, n_nodes, threads)(local, s, c))
+        out.jacobian.append(_at_nodes(fn.jacobian, n_nodes, threads, local, s, c))
+        r = _at_nodes(fn.values, n_nodes, threads, local, s, c)
         out.objective.append(ca.dot(ca.DM(ph.objective), r))
         out.constraints.append(ca.mtimes(_dm_sparse(ph.coefficients), r))
         multipliers = ca.mtimes(ca.DM(_dm_sparse(ph.coefficients.T)), lam_g) + lam_f * ca.DM(
             ph.objective
         )
         m = ca.reshape(multipliers, fn.n_outputs, n_nodes)
-        out.hessian.append(ca.vec(_map(fn.hessian, n_nodes, threads)(local, s, c, m)))
+        out.hessian.append(_at_nodes(fn.hessian, n_nodes, threads, local, s, c, m))
         if np.any(ph.objective):
             weights = ca.DM(ph.objective.reshape(n_nodes, fn.n_outputs).T)
-            mapped = _map(fn.gradient, n_nodes, threads)
-            out.gradient.append(ca.vec(mapped(local, s, c, weights)))
+            out.gradient.append(_at_nodes(fn.gradient, n_nodes, threads, local, s, c, weights))
             out.gradient_index.append(ph.local_index.ravel())
         out.jacobian_parts.append(_jacobian_triplets(ph, out.n_jacobian))
         out.hessian_parts.append(_hessian_triplets(ph, out.n_hessian))
@@ -694,6 +752,36 @@ def _hessian(nodes: _EvaluatedNodes, n_z: int) -> ca.MX:
     )
     h_values = ca.mtimes(_dm_sparse(h_scatter), ca.vertcat(*nodes.hessian))
     return ca.sparsity_cast(h_values, h_sparsity)
+
+
+def _at_nodes(
+    function: ca.Function,
+    n_nodes: int,
+    threads: int,
+    local: ca.MX,
+    s: ca.DM,
+    c: ca.DM,
+    *per_node: ca.MX | ca.DM,
+) -> ca.MX:
+    """``vec`` of ``function``'s output at every node: ``local``, ``s`` and ``per_node`` have
+    one column per node, ``c`` is the same for all.
+
+    A compiled Function that evaluates a batch of nodes a call (:mod:`.simd`; its input
+    columns say how many) is mapped over groups of that many: the last group is filled up
+    with copies of the last node, whose outputs are dropped.
+    """
+    batch = function.size2_in(0)
+    if batch == 1:
+        return ca.vec(_map(function, n_nodes, threads)(local, s, c, *per_node))
+    groups = -(-n_nodes // batch)
+    extra = groups * batch - n_nodes
+
+    def filled(columns):
+        return ca.horzcat(columns, ca.repmat(columns[:, -1], 1, extra)) if extra else columns
+
+    inputs = [filled(local), filled(s), ca.repmat(c, 1, batch), *map(filled, per_node)]
+    values = ca.vec(_map(function, groups, threads)(*inputs))
+    return values[: n_nodes * function.size1_out(0)] if extra else values
 
 
 def _map(function: ca.Function, n: int, threads: int) -> ca.Function:

@@ -36,12 +36,15 @@ DEFAULT_FLAGS = ("-O1",)
 runs 2.7x slower; ``-O2`` takes 8x longer to compile (259 s) for no gain."""
 
 
-def library_path(function: ca.Function, flags: Sequence[str], directory: Path) -> Path:
-    """The cache file of ``function`` compiled with ``flags`` (content-addressed)."""
-    return directory / f"{function.name()}_{_digest(function, tuple(flags))}.so"
+def library_path(
+    function: ca.Function, flags: Sequence[str], directory: Path, batch: int = 1
+) -> Path:
+    """The cache file of ``function`` compiled with ``flags`` (content-addressed), evaluating
+    ``batch`` nodes a call (:mod:`freefloat.transcription.simd`)."""
+    return directory / f"{function.name()}_{_digest(function, tuple(flags), batch)}.so"
 
 
-_DIGESTS: dict[tuple[int, tuple[str, ...]], tuple[ca.Function, str]] = {}
+_DIGESTS: dict[tuple[int, tuple[str, ...], int], tuple[ca.Function, str]] = {}
 """Digests already computed, by Function identity (the Function is kept so that its id is not
 reused): serializing the 7-joint node Hessian takes 0.8 s, and a solve asks several times."""
 
@@ -71,29 +74,33 @@ def name_by_recipe(function: ca.Function, recipe: str) -> None:
     _RECIPES[id(function)] = (function, recipe)
 
 
-def _digest(function: ca.Function, flags: tuple[str, ...]) -> str:
-    key = (id(function), flags)
+def _digest(function: ca.Function, flags: tuple[str, ...], batch: int = 1) -> str:
+    key = (id(function), flags, batch)
     if key not in _DIGESTS:
         content = (
             "recipe:" + _RECIPES[id(function)][1]
             if id(function) in _RECIPES
             else _serialized(function)
         )
-        _DIGESTS[key] = (function, _content_digest(content, flags))
+        _DIGESTS[key] = (function, _content_digest(content, flags, batch))
     return _DIGESTS[key][1]
 
 
-def _content_digest(content: str, flags: Sequence[str]) -> str:
+def _content_digest(content: str, flags: Sequence[str], batch: int = 1) -> str:
     digest = hashlib.sha256()
-    for part in (ca.CasadiMeta.version(), " ".join(flags), content):
+    # A batch of 1 (scalar code) adds nothing, so that scalar libraries keep their names.
+    batched = (f"batch={batch}",) if batch > 1 else ()
+    for part in (ca.CasadiMeta.version(), " ".join(flags), *batched, content):
         digest.update(part.encode())
     return digest.hexdigest()[:20]
 
 
-def recipe_library_path(name: str, recipe: str, flags: Sequence[str], directory: Path) -> Path:
+def recipe_library_path(
+    name: str, recipe: str, flags: Sequence[str], directory: Path, batch: int = 1
+) -> Path:
     """The cache file a Function called ``name`` and named after ``recipe``
     (:func:`name_by_recipe`) has, found without building the Function."""
-    return directory / f"{name}_{_content_digest('recipe:' + recipe, tuple(flags))}.so"
+    return directory / f"{name}_{_content_digest('recipe:' + recipe, tuple(flags), batch)}.so"
 
 
 def recipe_file(stem: str, recipe: str, suffix: str, directory: Path) -> Path:
@@ -124,6 +131,7 @@ def compile_functions(
     *,
     flags: Sequence[str] = DEFAULT_FLAGS,
     directory: str | os.PathLike[str] | None = None,
+    batch: int = 1,
 ) -> list[ca.Function]:
     """Compiled copies of ``functions``: loaded from the cache, else compiled, waiting for it.
 
@@ -136,17 +144,21 @@ def compile_functions(
     SolverError
         When no C compiler is found or compiling fails (with the compiler's last message).
     """
-    return start_compile(functions, flags=flags, directory=directory, background=False).wait()
+    pending = start_compile(
+        functions, flags=flags, directory=directory, background=False, batch=batch
+    )
+    return pending.wait()
 
 
 def is_cached(
     functions: Sequence[ca.Function],
     flags: Sequence[str] = DEFAULT_FLAGS,
     directory: str | os.PathLike[str] | None = None,
+    batch: int = 1,
 ) -> bool:
     """True when every Function already has a compiled library in the cache."""
     folder = cache_directory(directory)
-    return all(library_path(f, flags, folder).exists() for f in functions)
+    return all(library_path(f, flags, folder, batch).exists() for f in functions)
 
 
 def _make_directory(folder: Path) -> None:
@@ -235,6 +247,7 @@ def start_compile(
     flags: Sequence[str] = DEFAULT_FLAGS,
     directory: str | os.PathLike[str] | None = None,
     background: bool = True,
+    batch: int = 1,
 ) -> PendingCompile:
     """Start compiling every library of ``functions`` the cache lacks; return at once.
 
@@ -245,6 +258,11 @@ def start_compile(
     at normal priority took a core from the solve it runs beside (the UR5 reach: 57 s against
     37 s in the virtual machine alone).
 
+    ``batch`` > 1: each library evaluates that many nodes a call, its C rewritten by
+    :func:`freefloat.transcription.simd.batched_source` (``flags`` then carry the vector
+    instruction set's, :attr:`freefloat.transcription.simd.Batch.flags`); a Function whose C the
+    rewrite does not know is compiled as scalar code (its library's input sizes say which).
+
     Raises
     ------
     SolverError
@@ -252,7 +270,7 @@ def start_compile(
     """
     folder = cache_directory(directory)
     functions = tuple(functions)
-    paths = tuple(library_path(f, flags, folder) for f in functions)
+    paths = tuple(library_path(f, flags, folder, batch) for f in functions)
     missing = [(f, p) for f, p in zip(functions, paths, strict=True) if not p.exists()]
     jobs: list[_Job] = []
     if missing:
@@ -268,12 +286,17 @@ def start_compile(
             )
         _make_directory(folder)
         for function, target in missing:
-            jobs.append(_start_job(function, target, compiler, list(flags), background))
+            jobs.append(_start_job(function, target, compiler, list(flags), background, batch))
     return PendingCompile(functions, paths, tuple(jobs))
 
 
 def _start_job(
-    function: ca.Function, target: Path, compiler: str, flags: list[str], background: bool
+    function: ca.Function,
+    target: Path,
+    compiler: str,
+    flags: list[str],
+    background: bool,
+    batch: int = 1,
 ) -> _Job:
     log = target.with_name(f".{target.name}.log")
     lock = _open_lock(target)
@@ -290,12 +313,16 @@ def _start_job(
             # C generation takes seconds to tens of seconds for a spatial arm's Hessian: in the
             # background process too, from the Function serialized for the digest.
             (work / f"{name}.casadi").write_text(_serialized(function), encoding="utf-8")
-            generate = shlex.join([*nice, sys.executable, "-c", _GENERATE, str(work), name])
+            generate = shlex.join(
+                [*nice, sys.executable, "-c", _GENERATE, str(work), name, str(batch), _SIMD]
+            )
             generate += " && "
         else:
             generator = ca.CodeGenerator(f"{name}.c")
             generator.add(function)
             generator.generate(str(work) + os.sep)
+            if batch > 1:
+                _batch_source(work / f"{name}.c", batch)
             generate = ""
         partial = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         compile_command = [
@@ -327,14 +354,31 @@ def _start_job(
     return _Job(function, target, log, process)
 
 
+_SIMD = str(Path(__file__).with_name("simd.py"))
+"""The batch rewrite's module, which the background process loads by its path (it imports
+nothing of freefloat, whose import would cost that process half a second)."""
+
 _GENERATE = (
-    "import os, sys; import casadi as ca; work, name = sys.argv[1], sys.argv[2]; "
+    "import os, sys; import casadi as ca; "
+    "work, name, batch, simd = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]; "
     "g = ca.CodeGenerator(name + '.c'); "
     "source = open(os.path.join(work, name + '.casadi'), encoding='utf-8').read(); "
     "g.add(ca.Function.deserialize(source)); "
-    "g.generate(work + os.sep)"
+    "g.generate(work + os.sep); "
+    "import importlib.util as u; "
+    "spec = u.spec_from_file_location('freefloat_simd', simd); m = u.module_from_spec(spec); "
+    "sys.modules['freefloat_simd'] = m; spec.loader.exec_module(m); "
+    "m.rewrite_file(os.path.join(work, name + '.c'), batch) if batch > 1 else None"
 )
-"""The background process's C generation: ``python -c _GENERATE WORK NAME``."""
+"""The background process's C generation: ``python -c _GENERATE WORK NAME BATCH SIMD``."""
+
+
+def _batch_source(path: Path, batch: int) -> None:
+    """Rewrite the generated C at ``path`` to evaluate ``batch`` nodes a call, where it can."""
+    from freefloat.transcription.simd import rewrite_file
+
+    rewrite_file(str(path), batch)
+
 
 _RUNNING: list[subprocess.Popen] = []
 """Every compile this process started: kept referenced so that one still running when its

@@ -44,7 +44,10 @@ _SIZES = PATTERN_FIELDS[:3]
 
 
 def cached_compiled(
-    phase: Phase, flags: Sequence[str], directory: str | os.PathLike[str] | None
+    phase: Phase,
+    flags: Sequence[str],
+    batch: int,
+    directory: str | os.PathLike[str] | None,
 ) -> NodeFunctions | None:
     """The compiled node Functions of ``phase`` from the cache, without building them.
 
@@ -56,7 +59,7 @@ def cached_compiled(
     recipe = node_recipe(phase)
     paths = {
         role: _jit.recipe_library_path(
-            f"{phase.name}_node_{suffix}", f"{role}:{recipe}", flags, folder
+            f"{phase.name}_node_{suffix}", f"{role}:{recipe}", flags, folder, batch
         )
         for role, suffix in ROLES.items()
     }
@@ -75,12 +78,16 @@ def cached_compiled(
     sizes = {name: int(fields[name]) for name in _SIZES}
     patterns = {name: fields[name].astype(np.int64) for name in PATTERN_FIELDS[3:]}
     jacobian, hessian, values = loaded["jacobian"], loaded["hessian"], loaded["values"]
+
+    def per_node(function: ca.Function) -> int:  # a batched library returns a column per node
+        return function.nnz_out(0) // function.size2_in(0)
+
     fits = (
         jacobian.size1_in(0) == sizes["n_local"]
         and jacobian.size1_in(2) == sizes["n_constants"]
-        and jacobian.nnz_out(0) == patterns["jacobian_rows"].size == patterns["jacobian_cols"].size
-        and hessian.nnz_out(0) == patterns["hessian_rows"].size == patterns["hessian_cols"].size
-        and values.nnz_out(0) == sizes["n_outputs"]
+        and per_node(jacobian) == patterns["jacobian_rows"].size == patterns["jacobian_cols"].size
+        and per_node(hessian) == patterns["hessian_rows"].size == patterns["hessian_cols"].size
+        and per_node(values) == sizes["n_outputs"]
     )
     if not fits:
         return None
