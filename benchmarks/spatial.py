@@ -30,6 +30,9 @@ under these variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``tight-warm``: ``after`` without the configs' ``warm_start_*`` IPOPT options, so that the
   refined meshes are warm-started at freefloat's defaults (1e-9 inside the bounds) instead of
   1e-6;
+* ``scalar``: ``after`` with ``[method] batch = 1``: the compiled node derivatives evaluate one
+  node a call instead of a batch in the processor's vectors
+  (:mod:`freefloat.transcription.simd`; ``after`` takes the widest batch the processor runs);
 
 and two states of the compile cache (``FREEFLOAT_CACHE_DIR``, a fresh temporary folder per case
 and variant): ``cold`` (empty) and ``warm`` (the same folder again, after the cold run and after
@@ -91,6 +94,7 @@ import casadi as ca
 import freefloat as ff
 from freefloat.io.atomic import write_text
 from freefloat.sweep._toml import dumps
+from freefloat.transcription.simd import native_batch
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -107,6 +111,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "check": {"guess": "linear", "jit": "auto", "bounds_between_nodes": "check"},
     "casadi-blas": {"guess": "linear", "jit": "auto", "env": {"FREEFLOAT_BLAS": "casadi"}},
     "tight-warm": {"guess": "linear", "jit": "auto", "drop_ipopt_prefix": "warm_start_"},
+    "scalar": {"guess": "linear", "jit": "auto", "batch": 1},
 }
 COMPARED = tuple(v for v in VARIANTS if v != "after")
 """The variants the ratio table sets against ``after``."""
@@ -148,8 +153,9 @@ def variant_config(source: Path, variant: str) -> dict[str, Any]:
     keys = VARIANTS[variant]
     data.setdefault("task", {})["guess"] = keys["guess"]
     data.setdefault("method", {})["jit"] = keys["jit"]
-    if "bounds_between_nodes" in keys:
-        data["method"]["bounds_between_nodes"] = keys["bounds_between_nodes"]
+    for key in ("bounds_between_nodes", "batch"):
+        if key in keys:
+            data["method"][key] = keys[key]
     if "drop_ipopt_prefix" in keys:
         ipopt = data.get("ipopt", {})
         for key in [k for k in ipopt if k.startswith(keys["drop_ipopt_prefix"])]:
@@ -325,7 +331,8 @@ def markdown(report: dict[str, Any]) -> str:
         f"{'/'.join(f'{v:.2f}' for v in report['load_before'])} before, "
         f"{'/'.join(f'{v:.2f}' for v in report['load_after'])} after. Python "
         f"{report['python']}, CasADi {report['casadi']}, freefloat {report['freefloat']}, "
-        f"compiler: {report['compiler']}. Timeout {report['timeout']:g} s per run.",
+        f"compiler: {report['compiler']}; compiled node code in batches of "
+        f"{report.get('node_batch', 1)} nodes. Timeout {report['timeout']:g} s per run.",
         "",
         'Variants: `before` = `guess = "linear"`, `jit = true` (blocking compile, then '
         'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (compile in the '
@@ -334,7 +341,9 @@ def markdown(report: dict[str, Any]) -> str:
         'with `bounds_between_nodes = "check"` (the examples set `"impose"`); `casadi-blas` = '
         "`after` with `FREEFLOAT_BLAS=casadi` (MUMPS on CasADi's bundled OpenBLAS instead of "
         "scipy-openblas32); `tight-warm` = `after` without the configs' `warm_start_*` IPOPT "
-        "options (refined meshes warm-started 1e-9 inside the bounds instead of 1e-6). "
+        "options (refined meshes warm-started 1e-9 inside the bounds instead of 1e-6); "
+        "`scalar` = `after` with `[method] batch = 1` (compiled node derivatives one node a "
+        "call; `after` evaluates batches of nodes in the processor's vectors). "
         "Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
         "after the cold run and its compiles. "
         + (
@@ -630,6 +639,7 @@ def main(argv: list[str] | None = None) -> int:
         "casadi": ca.__version__,
         "freefloat": ff.__version__,
         "compiler": compiler_version(),
+        "node_batch": native_batch().width,
         "timeout": args.timeout,
         "quick": args.quick,
         "cases": cases,
