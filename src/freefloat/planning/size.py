@@ -191,9 +191,12 @@ def check_size(robot, max_joints: int = MAX_JOINTS) -> CostEstimate:
         )
     if cost.slow:
         warnings.warn(
-            f"robot '{robot.name}' has {n} joints on a {base} base: expect {cost.summary()}; "
-            "a solve needs tens to hundreds of iterations (and a compile to C with jit adds "
-            "minutes), so it will take minutes or more.",
+            f"robot '{robot.name}' has {n} joints on a {base} base: expect {cost.summary()} "
+            "in CasADi's virtual machine, and tens to hundreds of iterations, so minutes; with "
+            'jit (the config default "auto") the compile to C runs after the first solve on a '
+            "small machine, and later solves of this robot and cost run compiled, several "
+            "times faster (measured on the 14-joint dual-arm satellite: 67 s first, 15 s "
+            "after, on 2 cores).",
             UserWarning,
             stacklevel=4,  # check_size, __post_init__, __init__, the caller
         )
