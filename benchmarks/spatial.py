@@ -33,6 +33,8 @@ under these variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``scalar``: ``after`` with ``[method] batch = 1``: the compiled node derivatives evaluate one
   node a call instead of a batch in the processor's vectors
   (:mod:`freefloat.transcription.simd`; ``after`` takes the widest batch the processor runs);
+* ``auto-order``: ``after`` without the configs' ``mumps_pivot_order`` (MUMPS's automatic
+  choice of fill-reducing ordering instead of the reaches' approximate minimum degree);
 
 and two states of the compile cache (``FREEFLOAT_CACHE_DIR``, a fresh temporary folder per case
 and variant): ``cold`` (empty) and ``warm`` (the same folder again, after the cold run and after
@@ -112,6 +114,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "casadi-blas": {"guess": "linear", "jit": "auto", "env": {"FREEFLOAT_BLAS": "casadi"}},
     "tight-warm": {"guess": "linear", "jit": "auto", "drop_ipopt_prefix": "warm_start_"},
     "scalar": {"guess": "linear", "jit": "auto", "batch": 1},
+    "auto-order": {"guess": "linear", "jit": "auto", "drop_ipopt_prefix": "mumps_pivot_order"},
 }
 COMPARED = tuple(v for v in VARIANTS if v != "after")
 """The variants the ratio table sets against ``after``."""
@@ -343,7 +346,9 @@ def markdown(report: dict[str, Any]) -> str:
         "scipy-openblas32); `tight-warm` = `after` without the configs' `warm_start_*` IPOPT "
         "options (refined meshes warm-started 1e-9 inside the bounds instead of 1e-6); "
         "`scalar` = `after` with `[method] batch = 1` (compiled node derivatives one node a "
-        "call; `after` evaluates batches of nodes in the processor's vectors). "
+        "call; `after` evaluates batches of nodes in the processor's vectors); `auto-order` = "
+        "`after` without the configs' `mumps_pivot_order` (MUMPS's automatic ordering instead "
+        "of approximate minimum degree). "
         "Cache `cold`: an empty `FREEFLOAT_CACHE_DIR`; `warm`: the same folder "
         "after the cold run and its compiles. "
         + (
