@@ -6,8 +6,9 @@ Three ways to evaluate the exact Jacobian, objective gradient and Hessian of the
   this change; the constraint Jacobian already split into its constant linear part);
 * ``nodes``: per-node SX derivative Functions built once per phase, mapped and scattered
   (``freefloat.transcription.derivatives``, the default), in CasADi's virtual machine;
-* ``nodes+jit``: the same Functions compiled to C with the system compiler (``-O1``), optionally
-  evaluated by 2 threads.
+* ``nodes+jit``: the same Functions compiled to C with the system compiler (``-O1``), in batches
+  of nodes in the processor's vectors (``batch="auto"``, :mod:`freefloat.transcription.simd`),
+  or one node a call (``batch=1``), optionally evaluated by 2 threads.
 
 **Part 1, per node.** Seconds per node of the Jacobian and Hessian on a mesh of 8 intervals of
 degree 6, read from IPOPT's own timers over a capped solve (``t_wall_nlp_jac_g`` /
@@ -49,6 +50,7 @@ from freefloat.io.config import load_config
 from freefloat.nlp import NLPSolver
 from freefloat.transcription import transcribe
 from freefloat.transcription.derivatives import node_functions
+from freefloat.transcription.simd import native_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -83,6 +85,7 @@ def per_node(cache: Path, iterations: int, dual_arm_jit: bool) -> list[dict[str,
             "graph": ff.Derivatives(method="graph"),
             "nodes": ff.Derivatives(),
             "nodes+jit": ff.Derivatives(jit=True, cache_dir=cache),
+            "nodes+jit, one node a call": ff.Derivatives(jit=True, batch=1, cache_dir=cache),
             "nodes+jit, 2 threads": ff.Derivatives(jit=True, threads=2, cache_dir=cache),
         }
         if "14 joints" in label and not dual_arm_jit:
@@ -241,9 +244,11 @@ def main() -> int:
         )
     lines += [
         "",
-        "The transcribe time of the first `nodes+jit` row of each robot includes compiling its "
-        "node Functions into an empty cache (the compiler runs in parallel, one process per "
-        "Function); later rows load the libraries.",
+        "The transcribe time of the first `nodes+jit` row of each robot, and of its `one node "
+        "a call` row, includes compiling its node Functions into an empty cache (the compiler "
+        "runs in parallel, one process per Function; a batch and one node a call are different "
+        "libraries); later rows load the libraries. `nodes+jit` evaluates batches of "
+        f"{native_batch().width} nodes a call on this machine.",
         "",
         "## Part 2: whole solves with refinement",
         "",

@@ -8,7 +8,10 @@ from 1.17 ms to 0.25 ms per node and the node Jacobian (81k) from 0.34 to 0.024 
 do not depend on the mesh nor on the bounds (:mod:`.derivatives`), so a library is compiled
 once per robot and cost structure and found again by every later solve, every mesh of a
 refinement and every worker of a sweep (the file name is a hash of the Function, or of the
-recipe that determines it: :func:`name_by_recipe`).
+recipe that determines it: :func:`name_by_recipe`). Where the processor has AVX2 or AVX-512, the
+node libraries evaluate a batch of nodes per call in its vector registers
+(:mod:`freefloat.transcription.simd`; the batch is part of the name): the same numbers, a
+further 3-5x on the node Hessian.
 """
 
 from __future__ import annotations
