@@ -174,3 +174,16 @@ def test_config_batch_key():
     assert parse_config(text.format('"auto"')).method.batch == "auto"
     with pytest.raises(ConfigError, match=r"method\.batch"):
         parse_config(text.format("3"))
+
+
+@needs_batches
+def test_a_failed_batched_compile_names_the_scalar_fallback(tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "false")  # a "compiler" that always fails
+    options = ff.Derivatives(jit=True, batch=NATIVE.width, cache_dir=tmp_path)
+    with pytest.raises(ff.SolverError, match=r"batch=1") as raised:
+        transcribe(problems.get("garg").build(), ff.Mesh.uniform(2, 3), derivatives=options)
+    assert "jit=False" in str(raised.value)
+    scalar = ff.Derivatives(jit=True, batch=1, cache_dir=tmp_path)
+    with pytest.raises(ff.SolverError) as raised:
+        transcribe(problems.get("garg").build(), ff.Mesh.uniform(2, 3), derivatives=scalar)
+    assert "batch=1" not in str(raised.value)

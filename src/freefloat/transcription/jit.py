@@ -203,6 +203,8 @@ class PendingCompile:
     paths: tuple[Path, ...]
     jobs: tuple[_Job, ...]
     started: float = field(default_factory=time.perf_counter)
+    batch: int = 1
+    """Nodes a call the libraries evaluate (:mod:`freefloat.transcription.simd`)."""
 
     def done(self) -> bool:
         """True when no compile of these libraries is running any more (ours or another's)."""
@@ -237,7 +239,10 @@ class PendingCompile:
                     "derivatives: jit",
                     "the generated C code to compile",
                     "; ".join(failures),
-                    "check the compiler (CC), or use jit=False.",
+                    "check the compiler (CC), or use batch=1 ([method] batch = 1: scalar code "
+                    "without vector instructions), or jit=False."
+                    if self.batch > 1
+                    else "check the compiler (CC), or use jit=False.",
                 )
             )
         pairs = zip(self.functions, self.paths, strict=True)
@@ -290,7 +295,7 @@ def start_compile(
         _make_directory(folder)
         for function, target in missing:
             jobs.append(_start_job(function, target, compiler, list(flags), background, batch))
-    return PendingCompile(functions, paths, tuple(jobs))
+    return PendingCompile(functions, paths, tuple(jobs), batch=batch)
 
 
 def _start_job(
