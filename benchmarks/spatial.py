@@ -15,9 +15,12 @@ under these variants, the config's ``[task] guess`` and ``[method] jit`` overrid
 * ``before``: ``guess = "linear"``, ``jit = true``: the path freefloat took until now, a
   blocking compile of the node derivatives to C before the first solve, then a straight-line
   first guess;
-* ``after``: ``guess = "linear"``, ``jit = "auto"`` (the defaults): the compile runs in the
-  background while the solve starts in CasADi's virtual machine, and the first mesh after the
-  compile has finished uses the compiled code;
+* ``after``: ``guess = "linear"``, ``jit = "auto"`` (the defaults): the optimized compile runs
+  in the background (on two cores: after the solve) while the solve evaluates the node
+  derivatives compiled by TinyCC (:mod:`freefloat.transcription.quick`), and the first mesh
+  after the compile has finished uses the optimized code;
+* ``vm-interim``: ``after`` with ``[method] interim = "vm"``: CasADi's virtual machine instead
+  of TinyCC's code until the optimized compile is ready (freefloat's first runs before TinyCC);
 * ``vm``: ``guess = "linear"``, ``jit = false``: CasADi's virtual machine throughout;
 * ``min-jerk``: ``guess = "min-jerk"``, ``jit = "auto"``: the guess consistent with the
   dynamics (minimum-jerk joint path, inverse-dynamics torques, attitude from momentum);
@@ -49,9 +52,9 @@ process of the run that was waited for (the solve, or a compiler it waited for; 
 compile still running when the solve exits is not counted). Read from the results directory
 (``summary.json``, ``mesh_history.json``): status, objective J, mesh iterations (NLPs), IPOPT
 iterations (all meshes), final collocation points, the open-loop simulation error, the seconds
-a mesh waited for a compile and how many meshes ran their node derivatives in the virtual
-machine or compiled. A run over ``--timeout`` is stopped (SIGTERM, then SIGKILL) and is a row
-that says so.
+a mesh waited for a compile (TinyCC's included) and how many meshes ran their node derivatives
+in the virtual machine, on TinyCC's code or on the optimized libraries. A run over
+``--timeout`` is stopped (SIGTERM, then SIGKILL) and is a row that says so.
 
 Run: ``.venv/bin/python benchmarks/spatial.py`` (all cases; an hour or more on two cores: the
 dual arm's compile alone takes minutes and GBs). Options: ``--cases iiwa ur5 dual``,
@@ -108,6 +111,7 @@ CASES = {
 VARIANTS: dict[str, dict[str, Any]] = {
     "before": {"guess": "linear", "jit": True},
     "after": {"guess": "linear", "jit": "auto"},
+    "vm-interim": {"guess": "linear", "jit": "auto", "interim": "vm"},
     "vm": {"guess": "linear", "jit": False},
     "min-jerk": {"guess": "min-jerk", "jit": "auto"},
     "check": {"guess": "linear", "jit": "auto", "bounds_between_nodes": "check"},
@@ -156,7 +160,7 @@ def variant_config(source: Path, variant: str) -> dict[str, Any]:
     keys = VARIANTS[variant]
     data.setdefault("task", {})["guess"] = keys["guess"]
     data.setdefault("method", {})["jit"] = keys["jit"]
-    for key in ("bounds_between_nodes", "batch"):
+    for key in ("bounds_between_nodes", "batch", "interim"):
         if key in keys:
             data["method"][key] = keys[key]
     if "drop_ipopt_prefix" in keys:
@@ -211,8 +215,10 @@ def wait_for_compiles(cache: Path, limit: float, *, stop: bool) -> dict[str, Any
 
 
 def libraries(cache: Path) -> int:
-    """Compiled libraries in the cache."""
-    return len(list(cache.glob("*.so"))) if cache.exists() else 0
+    """Optimized compiled libraries in the cache (TinyCC's ``*_tinycc_*`` not counted)."""
+    if not cache.exists():
+        return 0
+    return sum("_tinycc_" not in path.name for path in cache.glob("*.so"))
 
 
 def read_results(out: Path) -> dict[str, Any]:
@@ -234,6 +240,7 @@ def read_results(out: Path) -> dict[str, Any]:
         "max_simulation_error": summary.get("max_simulation_error"),
         "compile_time": sum(row.get("compile_time", 0.0) for row in history),
         "meshes_vm": codes.count("vm"),
+        "meshes_tinycc": codes.count("tinycc"),
         "meshes_compiled": codes.count("compiled"),
         "first_mesh_time": (
             history[0]["build_time"] + history[0]["solve_time"] if history else None
@@ -338,9 +345,11 @@ def markdown(report: dict[str, Any]) -> str:
         f"{report.get('node_batch', 1)} nodes. Timeout {report['timeout']:g} s per run.",
         "",
         'Variants: `before` = `guess = "linear"`, `jit = true` (blocking compile, then '
-        'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (compile in the '
-        'background, solve in the virtual machine meanwhile); `vm` = `guess = "linear"`, '
-        '`jit = false`; `min-jerk` = `guess = "min-jerk"`, `jit = "auto"`; `check` = `after` '
+        'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (optimized compile '
+        "in the background, on 2 cores after the solve; the solve evaluates TinyCC's code "
+        'meanwhile); `vm-interim` = `after` with `interim = "vm"` (CasADi\'s virtual machine '
+        'meanwhile); `vm` = `guess = "linear"`, `jit = false`; `min-jerk` = '
+        '`guess = "min-jerk"`, `jit = "auto"`; `check` = `after` '
         'with `bounds_between_nodes = "check"` (the examples set `"impose"`); `casadi-blas` = '
         "`after` with `FREEFLOAT_BLAS=casadi` (MUMPS on CasADi's bundled OpenBLAS instead of "
         "scipy-openblas32); `tight-warm` = `after` without the configs' `warm_start_*` IPOPT "
@@ -358,13 +367,15 @@ def markdown(report: dict[str, Any]) -> str:
             else ""
         )
         + "wall: the whole `freefloat solve` process; CPU: its user + system time and that of "
-        "the processes it waited for; compile: seconds the meshes waited for a compile; "
+        "the processes it waited for; compile: seconds the meshes waited for a compile (TinyCC's "
+        "included); meshes vm/tcc/opt: meshes in the virtual machine, on TinyCC's code, on the "
+        "optimized libraries; "
         "after exit: seconds a background compile ran on after the process ended; peak: the "
         "largest resident set of one process of the run; sim error: the open-loop "
         "simulation's max state error.",
         "",
         "| case | variant | cache | wall s | CPU s | NLPs | IPOPT it. | points | J | "
-        "sim error | compile s | meshes vm/compiled | after exit s | peak MB | status |",
+        "sim error | compile s | meshes vm/tcc/opt | after exit s | peak MB | status |",
         "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---|",
     ]
     for r in report["runs"]:
@@ -374,7 +385,8 @@ def markdown(report: dict[str, Any]) -> str:
             f"{fmt(r.get('ipopt_iterations'), 'd')} | {fmt(r.get('points'), 'd')} | "
             f"{fmt(r.get('objective'), '.10g')} | {fmt(r.get('max_simulation_error'), '.1e')} | "
             f"{fmt(r.get('compile_time'), '.1f')} | "
-            f"{fmt(r.get('meshes_vm'), 'd')}/{fmt(r.get('meshes_compiled'), 'd')} | "
+            f"{fmt(r.get('meshes_vm'), 'd')}/{fmt(r.get('meshes_tinycc', 0), 'd')}/"
+            f"{fmt(r.get('meshes_compiled'), 'd')} | "
             f"{fmt(r.get('compile_after_exit'), '.1f')} | {fmt(r.get('peak_mb'), '.0f')} | "
             f"{r['status']} |"
         )
@@ -460,7 +472,8 @@ def print_row(r: dict[str, Any]) -> None:
         f"  NLPs {fmt(r.get('mesh_iterations'), '2d')}  it {fmt(r.get('ipopt_iterations'), '4d')}"
         f"  pts {fmt(r.get('points'), '4d')}  J {fmt(r.get('objective'), '.10g')}"
         f"  compile {fmt(r.get('compile_time'), '.1f')} s"
-        f"  vm/compiled {fmt(r.get('meshes_vm'), 'd')}/{fmt(r.get('meshes_compiled'), 'd')}"
+        f"  vm/tcc/opt {fmt(r.get('meshes_vm'), 'd')}/{fmt(r.get('meshes_tinycc', 0), 'd')}/"
+        f"{fmt(r.get('meshes_compiled'), 'd')}"
         f"  peak {fmt(r.get('peak_mb'), '.0f')} MB  {r['status']}",
         flush=True,
     )

@@ -122,7 +122,8 @@ class MeshIteration:
         (``Derivatives(jit=True)`` on an empty cache; ``jit="auto"`` never waits).
     derivative_code : str
         What evaluated the node derivatives: ``"vm"`` (CasADi's virtual machine),
-        ``"compiled"``, or empty (CasADi differentiated the graph).
+        ``"tinycc"`` (unoptimized C, :mod:`freefloat.transcription.quick`), ``"compiled"``
+        (the optimized libraries), or empty (CasADi differentiated the graph).
     warm_start : str
         How the NLP was started: ``"guess"`` (the problem's guess), ``"primal"`` or
         ``"primal-dual"`` (from the previous solution); ``"+retry"`` when the first attempt
@@ -1047,10 +1048,10 @@ class _NLPProgress:
         print(line, flush=True)
 
     def _compiling(self) -> float | None:
-        from freefloat.transcription.derivatives import compiling
+        from freefloat.transcription.derivatives import COMPILED_CODE, compiling
 
         nlp = self.transcription.nlp
-        if nlp.derivative_code != "vm":
+        if nlp.derivative_code == COMPILED_CODE:
             return None
         for phase in self.transcription.problem.phases:
             job = compiling(phase, self.derivatives)

@@ -12,6 +12,8 @@ from freefloat.io.run import run_config
 from freefloat.transcription import derivatives as node_derivatives
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+MEANWHILE = node_derivatives.interim_code(ff.Derivatives())
+"""What evaluates the nodes until the compile is ready: TinyCC's code where it is installed."""
 
 
 def test_a_slow_compile_runs_beside_the_solve_and_is_announced(tmp_path, monkeypatch):
@@ -28,7 +30,7 @@ def test_a_slow_compile_runs_beside_the_solve_and_is_announced(tmp_path, monkeyp
     run = run_config(config, progress=lines.append)
     assert run.result.status is ff.Status.SOLVED
     assert run.wall_time < 25  # far less than the 30 s compile: the solve did not wait
-    assert {row.derivative_code for row in run.result.history} == {"vm"}
+    assert {row.derivative_code for row in run.result.history} == {MEANWHILE}
     assert any("in the background" in line and "meanwhile" in line for line in lines)
     assert "runs in the background" in lines[-1]
 
@@ -45,7 +47,7 @@ def test_on_a_small_machine_the_compile_starts_after_the_solve(tmp_path, monkeyp
     run = run_config(load_config(EXAMPLES / "seed_two_link.toml"), progress=lines.append)
     assert run.result.status is ff.Status.SOLVED
     assert run.wall_time < 25
-    assert {row.derivative_code for row in run.result.history} == {"vm"}
+    assert {row.derivative_code for row in run.result.history} == {MEANWHILE}
     assert any("after this solve" in line for line in lines)
     assert "runs in the background" in lines[-1]
 

@@ -104,7 +104,8 @@ def test_failed_compile_raises_for_true_and_falls_back_for_auto(
         )
     assert not list(tmp_path.glob("*.so")) and not list(tmp_path.glob("*.tmp"))
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
-    problem, options = problems.get("garg").build(), ff.Derivatives(jit="auto", cache_dir=tmp_path)
+    problem = problems.get("garg").build()
+    options = ff.Derivatives(jit="auto", interim="vm", cache_dir=tmp_path)
     first = transcribe(problem, ff.Mesh.uniform(2, 3), derivatives=options)
     assert first.nlp.derivative_code == "vm"  # never waits for the compiler
     _wait_for_background(problem, options)
@@ -249,7 +250,7 @@ def test_auto_solves_in_the_virtual_machine_until_the_compile_is_ready(
     compile, and the mesh history says which code each mesh used; the answer is the same."""
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
     problem = problems.get("garg").build()
-    options = ff.Derivatives(jit="auto", cache_dir=tmp_path)
+    options = ff.Derivatives(jit="auto", interim="vm", cache_dir=tmp_path)
     first = transcribe(problem, ff.Mesh.uniform(2, 3), derivatives=options)
     assert first.nlp.derivative_code == "vm" and first.nlp.compile_time == 0.0
     _wait_for_background(problem, options)
@@ -269,7 +270,7 @@ def test_on_a_small_machine_auto_compiles_after_the_solve(tmp_path, monkeypatch)
     monkeypatch.setattr(node_derivatives, "CONCURRENT_COMPILE_CORES", 10**6)
     monkeypatch.setattr(node_derivatives, "JIT_AUTO_INSTRUCTIONS", 0)
     problem = problems.get("garg").build()
-    options = ff.Derivatives(jit="auto", cache_dir=tmp_path)
+    options = ff.Derivatives(jit="auto", interim="vm", cache_dir=tmp_path)
     started = []
     original = jit.start_compile
     monkeypatch.setattr(
@@ -344,7 +345,7 @@ def test_a_detached_deferred_compile_leaves_the_exiting_process_nothing_to_do(tm
         "from freefloat.transcription import derivatives as d\n"
         "d.CONCURRENT_COMPILE_CORES = 10**6\n"
         "d.JIT_AUTO_INSTRUCTIONS = 0\n"
-        f"options = ff.Derivatives(jit='auto', cache_dir={str(cache)!r})\n"
+        f"options = ff.Derivatives(jit='auto', interim='vm', cache_dir={str(cache)!r})\n"
         "with d.holding_compiles():\n"
         "    ff.solve(problems.get('garg').build(), ff.Mesh.uniform(2, 3), derivatives=options)\n"
         "print(len(d._DEFERRED), end=' ')\n"

@@ -317,7 +317,9 @@ def build_setup(config: Config) -> SolveSetup:
             max_wall_time=m.max_wall_time if math.isfinite(m.max_wall_time) else math.inf,
         )
         mesh = Mesh.uniform(m.intervals, m.degree)
-        derivatives = Derivatives(method=m.derivatives, jit=m.jit, threads=m.threads, batch=m.batch)
+        derivatives = Derivatives(
+            method=m.derivatives, jit=m.jit, interim=m.interim, threads=m.threads, batch=m.batch
+        )
     except FreefloatError as error:
         raise _reraise(config, "method", error) from None
     _check_ipopt(config)

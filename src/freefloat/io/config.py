@@ -35,7 +35,9 @@ Layout of a config file (every section but ``[robot]`` and ``[task]`` is optiona
     [method]           scheme, refiner, tolerance, control_continuity, warm_start,
                        max_mesh_iterations, max_points, max_wall_time,
                        derivatives ("nodes" | "graph"), jit (true | false | "auto",
-                       default "auto"), threads (an integer or "auto", the default),
+                       default "auto"), interim ("tinycc" | "vm": what evaluates the
+                       nodes until the compile is ready), threads (an integer or
+                       "auto", the default),
                        batch (1, 4, 8 or "auto", the default: nodes per call of the
                        compiled code, docs/user-guide.md),
                        bounds_between_nodes ("check" | "impose", docs/refinement.md)
@@ -170,6 +172,7 @@ _METHOD_KEYS = (
     "options",
     "derivatives",
     "jit",
+    "interim",
     "threads",
     "batch",
     "bounds_between_nodes",
@@ -211,6 +214,7 @@ class MethodConfig:
     options: dict[str, Any] = field(default_factory=dict)
     derivatives: str = "nodes"
     jit: bool | str = "auto"
+    interim: str = "tinycc"
     threads: int | str = "auto"
     batch: int | str = "auto"
     bounds_between_nodes: str = "check"
@@ -1084,6 +1088,8 @@ class _Reader:
             if not (isinstance(jit, bool) or jit == "auto"):
                 raise self.fail("method.jit", 'true, false or "auto"', jit, 'e.g. jit = "auto".')
             values["jit"] = jit
+        if "interim" in table:
+            values["interim"] = self.string(table["interim"], "method.interim", ("tinycc", "vm"))
         if "threads" in table:
             threads = table["threads"]
             if isinstance(threads, str) and threads != "auto":

@@ -28,11 +28,14 @@ from freefloat.planning import CostTerms, PointToPoint
 from freefloat.planning.capture import Capture
 from freefloat.planning.size import estimate_cost
 from freefloat.transcription.derivatives import (
+    QUICK_CODE,
+    VIRTUAL_MACHINE,
     compile_deferred,
     compiled_in_cache,
     compiles,
     compiling,
     defers_compile,
+    interim_code,
     node_functions,
     usable_cores,
 )
@@ -225,17 +228,24 @@ def _announce_builds(
             )
         elif defers_compile():
             say(
-                f"solving in CasADi's virtual machine; the node derivatives ({size:,} "
-                "instructions) compile to C in the background after this solve, once per robot "
-                f"and cost, then cached (with {usable_cores()} cores, a compile beside the solve "
-                "would slow it)"
+                f"solving {_MEANWHILE[interim_code(setup.derivatives)]}; the node derivatives "
+                f"({size:,} instructions) compile to optimized C in the background after this "
+                f"solve, once per robot and cost, then cached (with {usable_cores()} cores, a "
+                "compile beside the solve would slow it)"
             )
         else:
             say(
-                f"compiling the node derivatives to C in the background ({size:,} "
-                "instructions, once per robot and cost, then cached); solving meanwhile in "
-                "CasADi's virtual machine"
+                f"compiling the node derivatives to optimized C in the background ({size:,} "
+                "instructions, once per robot and cost, then cached); solving meanwhile "
+                f"{_MEANWHILE[interim_code(setup.derivatives)]}"
             )
+
+
+_MEANWHILE = {
+    VIRTUAL_MACHINE: "in CasADi's virtual machine",
+    QUICK_CODE: "on TinyCC's unoptimized C (compiled in a second)",
+}
+"""How the announcement names what evaluates the nodes until the optimized compile is ready."""
 
 
 INTERRUPTS: dict[int, str] = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}

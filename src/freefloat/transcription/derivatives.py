@@ -46,6 +46,7 @@ from freefloat._core.checks import check_int
 from freefloat._core.errors import ProblemDefinitionError, SolverError, describe
 from freefloat.ocp import Phase
 from freefloat.transcription import jit as _jit
+from freefloat.transcription import quick as _quick
 from freefloat.transcription import simd as _simd
 from freefloat.transcription.blocks import ConstraintBlock
 from freefloat.transcription.layout import PhaseLayout
@@ -53,6 +54,7 @@ from freefloat.transcription.layout import PhaseLayout
 # The node Functions are built in a module of their own (so that their recipe hashes exactly
 # that code); this module stays the place the rest of freefloat imports them from.
 from freefloat.transcription.node_builder import COMPILED_CODE as COMPILED_CODE
+from freefloat.transcription.node_builder import QUICK_CODE as QUICK_CODE
 from freefloat.transcription.node_builder import VIRTUAL_MACHINE as VIRTUAL_MACHINE
 from freefloat.transcription.node_builder import NodeFunctions as NodeFunctions
 from freefloat.transcription.node_builder import code_digest as code_digest
@@ -62,6 +64,10 @@ from freefloat.transcription.node_cache import cached_compiled, save_pattern
 
 DERIVATIVE_METHODS = ("nodes", "graph")
 """Values of :attr:`Derivatives.method`."""
+
+INTERIM_CODES = ("tinycc", "vm")
+"""Values of :attr:`Derivatives.interim`: what evaluates the nodes until the optimized
+libraries of ``jit="auto"`` are ready."""
 
 JIT_AUTO_INSTRUCTIONS = 100_000
 """``jit="auto"`` compiles a phase's node Functions from this many SX instructions (Jacobian
@@ -150,7 +156,15 @@ class Derivatives:
         or already compiled, and never waiting: the solve starts in CasADi's virtual machine
         while the compiler runs in the background, and switches to the compiled code at the
         first mesh after it is ready (the library is cached for the next solve even if this one
-        ends first); a failed compile leaves the virtual machine, with a warning.
+        ends first); a failed compile leaves the virtual machine, with a warning. Until then
+        the nodes run in ``interim``'s code.
+    interim : {"tinycc", "vm"}
+        What evaluates the nodes while ``jit="auto"`` has no optimized library yet.
+        ``"tinycc"`` (default): the same C compiled by TinyCC in a fraction of a second
+        (:mod:`freefloat.transcription.quick`; measured on the 7-joint satellite arm: 0.25 s
+        for the node Hessian, then 5.6x faster than the virtual machine, the same numbers),
+        where TinyCC is installed (Linux), else the virtual machine; ``"vm"``: CasADi's
+        virtual machine.
     threads : int or "auto"
         Threads evaluating the nodes (1: serial). Measured on 2 cores: 1.8x on the 7-joint
         Hessian. Leave 1 in a sweep whose workers already use every core. ``"auto"``: the
@@ -174,6 +188,7 @@ class Derivatives:
 
     method: str = "nodes"
     jit: bool | str = False
+    interim: str = "tinycc"
     threads: int | str = 1
     batch: int | str = AUTO_BATCH
     flags: tuple[str, ...] = _jit.DEFAULT_FLAGS
@@ -192,6 +207,15 @@ class Derivatives:
         if not (isinstance(self.jit, bool) or self.jit == "auto"):
             raise ProblemDefinitionError(
                 describe("derivatives: jit", "True, False or 'auto'", repr(self.jit), None)
+            )
+        if self.interim not in INTERIM_CODES:
+            raise ProblemDefinitionError(
+                describe(
+                    "derivatives: interim",
+                    f"one of {', '.join(map(repr, INTERIM_CODES))}",
+                    repr(self.interim),
+                    "use 'tinycc' (the default) or 'vm'.",
+                )
             )
         if self.threads != AUTO_THREADS:
             check_int(
@@ -378,21 +402,65 @@ def _in_the_background(
                 # the compile still starts when the process ends.
                 atexit.register(start_deferred_compiles)
             _DEFERRED[(phase, key)] = (triple, options)
-            return functions
+            return _meanwhile(phase, functions, options)
         try:
             pending[key] = _jit.start_compile(triple, **_compile_options(options))
         except SolverError as error:
-            return _fall_back(pending, key, functions, error)
+            return _fall_back(pending, key, _meanwhile(phase, functions, options), error)
     job = pending[key]
     if job is None or not (cached or job.done()):
-        return functions
+        return _meanwhile(phase, functions, options)
     try:
         loaded = job.load()
     except SolverError as error:
-        return _fall_back(pending, key, functions, error)
+        return _fall_back(pending, key, _meanwhile(phase, functions, options), error)
     compiled = _COMPILED.setdefault(phase, {})
     compiled[key] = functions.with_compiled(loaded)
     return compiled[key]
+
+
+_INTERIM: weakref.WeakKeyDictionary[Phase, dict[str, NodeFunctions | None]] = (
+    weakref.WeakKeyDictionary()
+)
+"""Each phase's TinyCC copies, by cache folder (None: TinyCC failed; the VM it is)."""
+
+
+def interim_code(options: Derivatives) -> str:
+    """What evaluates the nodes while ``jit="auto"`` waits for a compile (:attr:`Derivatives.
+    interim`): :data:`QUICK_CODE` where TinyCC is installed and asked for, else
+    :data:`VIRTUAL_MACHINE`."""
+    if options.interim == QUICK_CODE and _quick.quick_compiler() is not None:
+        return QUICK_CODE
+    return VIRTUAL_MACHINE
+
+
+def _meanwhile(phase: Phase, functions: NodeFunctions, options: Derivatives) -> NodeFunctions:
+    """What evaluates ``phase``'s nodes until its optimized libraries are ready: TinyCC's code
+    (``options.interim``, where installed), else ``functions`` (the virtual machine).
+
+    The first call compiles (a fraction of a second; the mesh's ``compile_time``); a failed
+    TinyCC compile warns once and leaves the virtual machine.
+    """
+    if interim_code(options) != QUICK_CODE:
+        return functions
+    folder = str(_jit.cache_directory(options.cache_dir))
+    interim = _INTERIM.setdefault(phase, {})
+    if folder in interim:
+        return interim[folder] or functions
+    begin = time.perf_counter()
+    try:
+        loaded = _quick.compile_quick(functions.compiled_set, options.cache_dir)
+    except (SolverError, OSError) as error:
+        interim[folder] = None
+        warnings.warn(
+            f"jit='auto': CasADi's virtual machine until the compile is ready; {error}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return functions
+    quick = interim[folder] = functions.with_compiled(loaded, QUICK_CODE)
+    # The wait belongs to this mesh only; later meshes find the loaded copy.
+    return dataclasses.replace(quick, compile_time=time.perf_counter() - begin)
 
 
 @contextlib.contextmanager
@@ -472,10 +540,15 @@ def _fall_back(
     pending: dict, key: tuple, functions: NodeFunctions, error: SolverError
 ) -> NodeFunctions:
     pending[key] = None
-    warnings.warn(
-        f"jit='auto': using CasADi's virtual machine; {error}", RuntimeWarning, stacklevel=4
-    )
+    instead = _CODE_NAMES.get(functions.code, functions.code)
+    warnings.warn(f"jit='auto': using {instead}; {error}", RuntimeWarning, stacklevel=4)
     return functions
+
+
+_CODE_NAMES = {
+    VIRTUAL_MACHINE: "CasADi's virtual machine",
+    QUICK_CODE: "TinyCC's unoptimized code",
+}
 
 
 def compiling(phase: Phase, options: Derivatives) -> _jit.PendingCompile | None:

@@ -24,8 +24,11 @@ from freefloat.ocp import Phase
 from freefloat.transcription import jit as _jit
 
 VIRTUAL_MACHINE = "vm"
+QUICK_CODE = "tinycc"
 COMPILED_CODE = "compiled"
-"""What evaluates the node Functions of a mesh (its history's ``derivative_code``)."""
+"""What evaluates the node Functions of a mesh (its history's ``derivative_code``): CasADi's
+virtual machine, TinyCC's unoptimized code (:mod:`freefloat.transcription.quick`), or the
+optimized libraries (:mod:`freefloat.transcription.jit`)."""
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,8 @@ class NodeFunctions:
         constraints are assembled from them, so that compiled code evaluates them too (in
         CasADi's virtual machine they were a fifth to a third of an iteration on a spatial arm).
     code : str
-        What evaluates them: :data:`VIRTUAL_MACHINE` or :data:`COMPILED_CODE`.
+        What evaluates them: :data:`VIRTUAL_MACHINE`, :data:`QUICK_CODE` or
+        :data:`COMPILED_CODE`.
     compile_time : float
         Seconds a solve waited for their compile (``jit=True`` on an empty cache), else 0.
     """
@@ -86,8 +90,11 @@ class NodeFunctions:
         order."""
         return [self.jacobian, self.gradient, self.hessian, self.values]
 
-    def with_compiled(self, functions: Sequence[ca.Function]) -> NodeFunctions:
-        """A copy that evaluates the compiled ``functions`` (in :attr:`compiled_set` order)."""
+    def with_compiled(
+        self, functions: Sequence[ca.Function], code: str = COMPILED_CODE
+    ) -> NodeFunctions:
+        """A copy that evaluates the compiled ``functions`` (in :attr:`compiled_set` order),
+        by ``code``."""
         jacobian, gradient, hessian, values = functions
         return dataclasses.replace(
             self,
@@ -95,7 +102,7 @@ class NodeFunctions:
             gradient=gradient,
             hessian=hessian,
             values=values,
-            code=COMPILED_CODE,
+            code=code,
         )
 
 
