@@ -149,7 +149,9 @@ def test_a_routine_the_native_blas_lacks_keeps_the_bundled_one(monkeypatch, tmp_
         (native, True): {"scipy_dgemm_"},
         (consumer, False): {"dgemm_", "dexotic_", "malloc"},
     }
-    monkeypatch.setattr(native_blas, "_functions", lambda path, defined: listing[path, defined])
+    monkeypatch.setattr(
+        native_blas, "_symbol_tables", lambda requests: [listing[request] for request in requests]
+    )
     monkeypatch.setattr(native_blas, "_consumers", lambda path: [consumer])
     with pytest.raises(native_blas._Unavailable, match=r"p\.so needs dexotic_"):
         native_blas._forwarded_names(bundled, native)

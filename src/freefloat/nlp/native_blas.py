@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import mmap
 import os
 import platform
 import shutil
@@ -184,26 +185,48 @@ def _core(handle: ctypes.CDLL) -> str | None:
     return value.decode() if value else None
 
 
-def _functions(path: Path, *, defined: bool) -> set[str]:
-    """The dynamic function symbols ``path`` defines (or, ``defined=False``, imports)."""
+def _symbol_tables(requests: list[tuple[Path, bool]]) -> list[set[str]]:
+    """The dynamic function symbols each ``(path, defined)`` defines (or, ``defined=False``,
+    imports), the ``nm`` processes side by side (one after the other they took a second of a
+    first run: CasADi's libraries are large)."""
     nm = shutil.which("nm")
     if nm is None:
         raise _Unavailable("no nm (binutils) on the PATH to read the libraries' symbols")
-    flag = "--defined-only" if defined else "--undefined-only"
+    processes = []
     try:
-        listing = subprocess.run(
-            [nm, "-D", flag, str(path)], capture_output=True, text=True, check=True
-        ).stdout
-    except (OSError, subprocess.CalledProcessError) as error:
-        raise _Unavailable(f"nm cannot read {path}: {error}") from None
-    names = set()
-    for line in listing.splitlines():
-        fields = line.split()
-        if defined and len(fields) == 3 and fields[1] in ("T", "W", "i"):
-            names.add(fields[2].split("@")[0])
-        elif not defined and len(fields) == 2 and fields[0] in ("U", "w"):
-            names.add(fields[1].split("@")[0])
-    return names
+        for path, defined in requests:
+            flag = "--defined-only" if defined else "--undefined-only"
+            processes.append(
+                subprocess.Popen(
+                    [nm, "-D", flag, str(path)],
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                )
+            )
+        listings = [process.communicate() for process in processes]
+    except OSError as error:
+        raise _Unavailable(f"nm cannot run: {error}") from None
+    finally:
+        for process in processes:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+    tables = []
+    for (path, defined), process, (listing, errors) in zip(
+        requests, processes, listings, strict=True
+    ):
+        if process.returncode != 0:
+            raise _Unavailable(f"nm cannot read {path}: {errors.strip()[-200:]}")
+        names = set()
+        for line in listing.splitlines():
+            fields = line.split()
+            if defined and len(fields) == 3 and fields[1] in ("T", "W", "i"):
+                names.add(fields[2].split("@")[0])
+            elif not defined and len(fields) == 2 and fields[0] in ("U", "w"):
+                names.add(fields[1].split("@")[0])
+        tables.append(names)
+    return tables
 
 
 def _forwarded_names(bundled: Path, native: Path) -> list[str]:
@@ -213,10 +236,11 @@ def _forwarded_names(bundled: Path, native: Path) -> list[str]:
     Refuses (:class:`_Unavailable`) when a CasADi library that loads the bundled OpenBLAS
     imports a routine the forwarding library would not have.
     """
-    offered = {
-        name[len(PREFIX) :] for name in _functions(native, defined=True) if name.startswith(PREFIX)
-    }
-    wanted = _functions(bundled, defined=True)
+    consumers = _consumers(bundled)
+    native_names, wanted, *imports = _symbol_tables(
+        [(native, True), (bundled, True), *((consumer, False) for consumer in consumers)]
+    )
+    offered = {name[len(PREFIX) :] for name in native_names if name.startswith(PREFIX)}
 
     def public(name: str) -> bool:
         return (
@@ -227,8 +251,8 @@ def _forwarded_names(bundled: Path, native: Path) -> list[str]:
 
     names = sorted(name for name in wanted & offered if public(name))
     provided = set(names)
-    for consumer in _consumers(bundled):
-        missing = (_functions(consumer, defined=False) & wanted) - provided
+    for consumer, imported in zip(consumers, imports, strict=True):
+        missing = (imported & wanted) - provided
         if missing:
             raise _Unavailable(
                 f"{consumer.name} needs {', '.join(sorted(missing)[:5])} from {SONAME}, "
@@ -247,11 +271,21 @@ def _consumers(bundled: Path) -> list[Path]:
         try:
             # The wheels hold libipopt.so, .so.3 and .so.3.14.19 as three equal copies.
             key = (stem, path.stat().st_size)
-            if key not in found and SONAME.encode() in path.read_bytes():
+            if key not in found and _mentions(path, SONAME.encode()):
                 found[key] = path
         except OSError:
             continue
     return list(found.values())
+
+
+def _mentions(path: Path, text: bytes) -> bool:
+    """Whether the file ``path`` contains ``text`` (mapped, not read: CasADi's libraries are
+    tens of MB)."""
+    with open(path, "rb") as file:
+        if os.fstat(file.fileno()).st_size == 0:
+            return False
+        with mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
+            return mapped.find(text) >= 0
 
 
 def _source(names: list[str]) -> str:
