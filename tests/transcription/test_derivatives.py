@@ -17,6 +17,7 @@ from freefloat.transcription import transcribe
 from freefloat.transcription.derivatives import (
     AUTO_THREADS_MAX,
     COMPILED_CODE,
+    QUICK_CODE,
     VIRTUAL_MACHINE,
     node_threads,
     single_threaded,
@@ -130,13 +131,15 @@ def test_threads_give_the_same_values():
         np.testing.assert_array_equal(_dense(a), _dense(b))
 
 
-def test_auto_threads_are_the_cores_in_the_virtual_machine_and_one_compiled():
+def test_auto_threads_are_the_cores_until_the_optimized_code_and_one_on_it():
     auto = ff.Derivatives(threads="auto")
     cores = min(AUTO_THREADS_MAX, usable_cores())
     assert node_threads(auto, VIRTUAL_MACHINE) == cores
+    assert node_threads(auto, QUICK_CODE) == cores
     assert node_threads(auto, COMPILED_CODE) == 1
     with single_threaded():  # a sweep's case
         assert node_threads(auto, VIRTUAL_MACHINE) == 1
+        assert node_threads(auto, QUICK_CODE) == 1
     assert node_threads(auto, VIRTUAL_MACHINE) == cores
     assert node_threads(ff.Derivatives(threads=3), COMPILED_CODE) == 3
 

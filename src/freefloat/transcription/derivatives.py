@@ -97,8 +97,12 @@ AUTO_THREADS_MAX = 2
 
 In CasADi's virtual machine the node Hessians are most of a mesh's evaluation time: on the
 7-DOF satellite reach's first run (no compiled library yet), 2 threads took the solve from
-41.6 s to 30.6 s on 2 cores, the same J to every digit. Compiled, the nodes are a small part
-of each IPOPT iteration (MUMPS is most of it): 9.4 s against 9.6 s, so ``"auto"`` keeps 1."""
+41.6 s to 30.6 s on 2 cores, the same J to every digit. TinyCC's code is several times the
+virtual machine's speed but still most of a large arm's iteration: the 14-joint dual-arm
+satellite's first run (its deferred compile stopped, alternated twice on 2 cores) took 48.0 and
+41.2 s with 2 threads against 49.0 and 77.1 s with 1, its largest mesh 8.9 s against 15.0 and
+27.1 s. On the optimized libraries the nodes are a small part of each IPOPT iteration (MUMPS is
+most of it): 9.4 s against 9.6 s, so ``"auto"`` keeps 1 there."""
 
 _SINGLE_THREADED: contextvars.ContextVar[bool] = contextvars.ContextVar(
     "freefloat_single_threaded", default=False
@@ -117,11 +121,12 @@ def single_threaded() -> Iterator[None]:
 
 
 def node_threads(options: Derivatives, code: str) -> int:
-    """Threads that evaluate the nodes when ``code`` (:data:`VIRTUAL_MACHINE` or
-    :data:`COMPILED_CODE`) does: ``options.threads``, or what ``"auto"`` resolves to."""
+    """Threads that evaluate the nodes when ``code`` (:data:`VIRTUAL_MACHINE`,
+    :data:`QUICK_CODE` or :data:`COMPILED_CODE`) does: ``options.threads``, or what
+    ``"auto"`` resolves to."""
     if options.threads != AUTO_THREADS:
         return int(options.threads)
-    if code != VIRTUAL_MACHINE or _SINGLE_THREADED.get():
+    if code == COMPILED_CODE or _SINGLE_THREADED.get():
         return 1
     return max(1, min(AUTO_THREADS_MAX, usable_cores()))
 
@@ -169,8 +174,8 @@ class Derivatives:
         Threads evaluating the nodes (1: serial). Measured on 2 cores: 1.8x on the 7-joint
         Hessian. Leave 1 in a sweep whose workers already use every core. ``"auto"``: the
         usable cores (at most :data:`AUTO_THREADS_MAX`) while the nodes run in CasADi's
-        virtual machine, 1 once they run compiled, and 1 inside
-        :func:`single_threaded` (a sweep's cases); see :func:`node_threads`.
+        virtual machine or on TinyCC's code, 1 once they run on the optimized libraries, and
+        1 inside :func:`single_threaded` (a sweep's cases); see :func:`node_threads`.
     batch : int or "auto"
         Nodes one call of the compiled code evaluates, side by side in the processor's vector
         registers (:mod:`freefloat.transcription.simd`): 1 (scalar code), 4 (AVX2) or 8

@@ -29,8 +29,6 @@ from freefloat.transcription.blocks import (
 )
 from freefloat.transcription.bound_windows import BoundWindow
 from freefloat.transcription.derivatives import (
-    COMPILED_CODE,
-    VIRTUAL_MACHINE,
     Derivatives,
     as_derivatives,
     assemble,
@@ -209,10 +207,9 @@ def _nlp(
             linear_jacobian,
             f_rest,
             g_rest if has_boundary else None,
-            # Any phase in the virtual machine makes the evaluation the VM's.
-            threads=node_threads(
-                options, VIRTUAL_MACHINE if VIRTUAL_MACHINE in codes else COMPILED_CODE
-            ),
+            # The slowest phase's code sets the threads: any phase off the optimized
+            # libraries makes the evaluation worth spreading.
+            threads=max(node_threads(options, phase_code) for phase_code in codes),
         )
     return NLP(
         z=z_symbol,
