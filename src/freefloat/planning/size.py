@@ -193,10 +193,11 @@ def check_size(robot, max_joints: int = MAX_JOINTS) -> CostEstimate:
         warnings.warn(
             f"robot '{robot.name}' has {n} joints on a {base} base: expect {cost.summary()} "
             "in CasADi's virtual machine, and tens to hundreds of iterations, so minutes; with "
-            'jit (the config default "auto") the compile to C runs after the first solve on a '
-            "small machine, and later solves of this robot and cost run compiled, several "
-            "times faster (measured on the 14-joint dual-arm satellite: 67 s first, 15 s "
-            "after, on 2 cores).",
+            'jit (the config default "auto") the first solve runs on TinyCC\'s unoptimized '
+            "compile of the node derivatives, the optimized compile to C runs after it on a "
+            "small machine, and later solves of this robot and cost run on that, several "
+            "times faster (measured on the 14-joint dual-arm satellite on 2 cores: 41-78 s "
+            "first, 13-19 s after).",
             UserWarning,
             stacklevel=4,  # check_size, __post_init__, __init__, the caller
         )
