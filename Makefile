@@ -8,7 +8,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-fast lint unit bench fuzz clean
 
+# An installed package ships its modules byte-compiled; an editable install writes them on first
+# import, unless PYTHONDONTWRITEBYTECODE is set, when every process compiles freefloat's ~100
+# modules again (0.25 s of each command). compileall skips the modules already up to date.
 install: $(STAMP)
+	@$(BIN)/python -m compileall -q src >/dev/null
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -296,6 +296,20 @@ def run_one(
     return row
 
 
+def byte_compile(source: Path) -> bool:
+    """Byte-compile the modules under ``source`` (a checkout's ``src``) before the timed runs.
+
+    A wheel installs its modules compiled; an editable install compiles them on first import and
+    writes them, except where ``PYTHONDONTWRITEBYTECODE`` is set, and then every process
+    compiles freefloat's modules again (about 0.25 s of each command here). Returns whether
+    ``compileall`` succeeded.
+    """
+    done = subprocess.run(
+        [sys.executable, "-m", "compileall", "-q", str(source)], capture_output=True, check=False
+    )
+    return done.returncode == 0
+
+
 def freefloat_command() -> list[str]:
     """The ``freefloat`` command of this interpreter's environment."""
     script = Path(sys.executable).with_name("freefloat")
@@ -342,7 +356,13 @@ def markdown(report: dict[str, Any]) -> str:
         f"{'/'.join(f'{v:.2f}' for v in report['load_after'])} after. Python "
         f"{report['python']}, CasADi {report['casadi']}, freefloat {report['freefloat']}, "
         f"compiler: {report['compiler']}; compiled node code in batches of "
-        f"{report.get('node_batch', 1)} nodes. Timeout {report['timeout']:g} s per run.",
+        f"{report.get('node_batch', 1)} nodes. Timeout {report['timeout']:g} s per run."
+        + (
+            " freefloat's modules byte-compiled before the runs, as an installed package ships "
+            "them."
+            if report.get("byte_compiled")
+            else ""
+        ),
         "",
         'Variants: `before` = `guess = "linear"`, `jit = true` (blocking compile, then '
         'solve); `after` = `guess = "linear"`, `jit = "auto"`, the defaults (optimized compile '
@@ -663,6 +683,7 @@ def main(argv: list[str] | None = None) -> int:
         "cases": cases,
         "variants": args.variants,
         "load_before": list(os.getloadavg()),
+        "byte_compiled": byte_compile(Path(ff.__file__).resolve().parent),
         "runs": [],
         "fills": {},
     }

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from freefloat.io.atomic import write_text
+from spatial import byte_compile
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -112,7 +113,13 @@ def table(report: dict[str, Any]) -> str:
         f"`{report['commit']}`: that commit's code, example configs and defaults, each run "
         "a whole `freefloat solve CONFIG --no-figures` process. Machine: "
         f"{report['machine']}; load average (1 min) {report['load_before']:.2f} before, "
-        f"{report['load_after']:.2f} after.",
+        f"{report['load_after']:.2f} after."
+        + (
+            " The checkout's modules byte-compiled before the runs, as an installed package "
+            "ships them."
+            if report.get("byte_compiled")
+            else ""
+        ),
         "",
         *([report["note"], ""] if report.get("note") else []),
         'Cache `cold`: an empty `FREEFLOAT_CACHE_DIR` (at that commit `jit = "auto"` compiled '
@@ -139,7 +146,7 @@ def table(report: dict[str, Any]) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     parser.add_argument("--checkout", type=Path, help="the older checkout, with its .venv")
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
     parser.add_argument("--timeout", type=float, default=1500.0, help="seconds per run")
@@ -160,6 +167,7 @@ def main() -> int:
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.system()}",
         "cases": args.cases,
         "load_before": os.getloadavg()[0],
+        "byte_compiled": byte_compile(checkout / "src"),
         "runs": [],
     }
     for case in args.cases:

@@ -167,11 +167,13 @@ def run_config(
         Status.SOLVED,
         Status.TOLERANCE_NOT_MET,
     ):
-        simulation = simulate(result.solution, simulation_problem(task))
+        # jit = false: no compiled code at all, the simulation's dynamics included.
+        code = "vm" if setup.derivatives.jit is False else "auto"
+        simulation = simulate(result.solution, simulation_problem(task), code=code)
         if getattr(task, "detumble", None) is not None:
             # The detumble phase on its own, from its collocated initial state: both phases
             # are checked independently (the capture's simulation is the one above).
-            second = simulate(result.solution, phase=1)
+            second = simulate(result.solution, phase=1, code=code)
             fields = {f.name: getattr(simulation, f.name) for f in dataclasses.fields(Simulation)}
             simulation = CaptureSimulation(
                 **fields, detumble=second, detumble_solution=result.solution.phase(1)

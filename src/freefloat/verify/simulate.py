@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from freefloat._core.errors import FreefloatError, ProblemDefinitionError, describe
 from freefloat.collocation import barycentric_weights
 from freefloat.solution import PhaseSolution, Solution
 
@@ -69,6 +70,7 @@ def simulate(
     points: int = 401,
     method: str = "DOP853",
     admissible: bool = True,
+    code: str = "auto",
 ) -> Simulation:
     """Integrate a phase's dynamics under its interpolated control, from its initial state.
 
@@ -90,7 +92,17 @@ def simulate(
         Apply the control polynomial projected onto the control bounds (default): the control
         a solution delivers between its nodes (``PhaseSolution.control``). ``False`` applies
         the raw polynomial, which overshoots the bounds next to a bang-bang switch.
+    code : {"auto", "vm"}
+        What evaluates the dynamics. ``"auto"`` (default): dynamics of at least
+        :data:`QUICK_INSTRUCTIONS` instructions run as their C compiled by TinyCC where it is
+        installed (:mod:`freefloat.transcription.quick`: the same numbers to the last bit,
+        3-4x less per call on the spatial arms), else in CasADi's virtual machine; ``"vm"``:
+        the virtual machine.
     """
+    if code not in SIMULATION_CODES:
+        raise ProblemDefinitionError(
+            describe("simulate: code", f"one of {SIMULATION_CODES}", repr(code), 'use "auto".')
+        )
     if isinstance(solution, Solution):
         problem = solution.transcription.problem if problem is None else problem
         sol = solution.phase(phase)
@@ -105,7 +117,7 @@ def simulate(
     breaks = sol.t0 + duration * np.asarray(sol.mesh.breakpoints)
     grid = np.unique(np.concatenate([np.linspace(sol.t0, sol.tf, points), breaks, sol.time]))
 
-    xdot = _StateDerivative(continuous)
+    xdot = _StateDerivative(continuous, quick=code == "auto")
 
     def rhs_for(k: int):
         control = _ControlPolynomial(sol, k, admissible)
@@ -150,16 +162,42 @@ def simulate(
     )
 
 
+SIMULATION_CODES = ("auto", "vm")
+"""What may evaluate the dynamics of a simulation (``simulate(code=...)``)."""
+
+QUICK_INSTRUCTIONS = 2000
+"""Dynamics of at least this many instructions are evaluated by TinyCC's code under
+``code="auto"``. Measured through the buffer of :class:`_StateDerivative`: the 7-joint
+satellite's dynamics (5,164 instructions) 47.5 us a call in the virtual machine against 13.7 us,
+the 14-joint dual arm's (7,672) 64.5 against 17.6 us, over the 5,000-8,000 calls of a
+simulation; the compile takes 0.05-0.07 s once, then the library is cached. The seed's two-link
+arm (304 instructions) gains nothing."""
+
+
+def _quick_copy(function: ca.Function) -> ca.Function | None:
+    """``function`` compiled by TinyCC (cached), or None where TinyCC is missing or fails."""
+    from freefloat.transcription.quick import compile_quick, quick_compiler
+
+    if function.n_instructions() < QUICK_INSTRUCTIONS or quick_compiler() is None:
+        return None
+    try:
+        return compile_quick([function])[0]
+    except (FreefloatError, OSError, RuntimeError):
+        # The virtual machine computes the same numbers: a failed compile only costs time.
+        return None
+
+
 class _StateDerivative:
     """``xdot(t, x, u, p)`` of a phase's dynamics, evaluated in place through a CasADi buffer.
 
     ``solve_ivp`` calls the right-hand side thousands of times. A CasADi Function called from
     Python converts every argument and result: about 90 us a call for the 7-joint satellite's
     dynamics, of which 30 us is the evaluation itself. Here the arguments are written into one
-    array that the Function reads in place (``Function.buffer``), and only xdot is computed.
+    array that the Function reads in place (``Function.buffer``), and only xdot is computed;
+    with ``quick``, by TinyCC's compile of that Function where it pays (:func:`_quick_copy`).
     """
 
-    def __init__(self, continuous: ca.Function) -> None:
+    def __init__(self, continuous: ca.Function, quick: bool = False) -> None:
         symbols = continuous.sx_in()
         sizes = [s.numel() for s in symbols]
         packed = ca.SX.sym("txup", sum(sizes))
@@ -171,6 +209,8 @@ class _StateDerivative:
         ]
         xdot = ca.densify(continuous.call(parts)[0])
         self._function = ca.Function("xdot", [packed], [xdot])
+        if quick:
+            self._function = _quick_copy(self._function) or self._function
         self._input = np.zeros(offsets[-1])
         self._output = np.zeros(xdot.numel())
         self._buffer, self._evaluate = self._function.buffer()
