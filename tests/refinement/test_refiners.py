@@ -137,6 +137,45 @@ def test_ph_degree_increase_or_split(degree, error, expected):
     np.testing.assert_allclose(np.diff(mesh.breakpoints), 1 / len(expected))
 
 
+@pytest.mark.parametrize(
+    ("fraction", "degree", "error", "jump", "expected"),
+    [
+        (0.6, 10, 1.1e-2, 0, (6,) * 5),  # B = 5 pieces of round(0.6 * 10) = 6
+        (0.2, 10, 1.1e-2, 0, (3,) * 5),  # round(2) is below min_degree: 3
+        (1.0, 14, 1.0, 0, (14,) * 7),  # P = 6, B = ceil((14 + 6) / 3) = 7 pieces of 14
+        (0.6, 10, 1.1e-2, 1, (3,) * 5),  # a jump-dominated error keeps min_degree pieces
+        (0.6, 10, 1e-2, 0, (14,)),  # no split: the degree is raised as without the option
+    ],
+)
+def test_ph_split_fraction_sets_the_degree_of_the_pieces(fraction, degree, error, jump, expected):
+    out = PhasePlan()
+    PHAdaptive(tolerance=1e-6, split_fraction=fraction)._refine(out, 0.0, 1.0, degree, error, jump)
+    assert out.mesh().degrees == expected
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.5, 1.5, float("nan"), "0.6", True])
+def test_ph_split_fraction_is_a_fraction_or_none(bad):
+    with pytest.raises(ff.ProblemDefinitionError, match="split_fraction"):
+        PHAdaptive(split_fraction=bad)
+
+
+def test_split_fraction_is_read_from_a_config(tmp_path):
+    from pathlib import Path
+
+    from freefloat.io.build import build_setup
+    from freefloat.io.config import load_config
+
+    example = Path(__file__).parents[2] / "examples" / "satellite_iiwa14_reach.toml"
+    text = example.read_text(encoding="utf-8")
+    assert "split_fraction = 0.6" in text
+    refiner = build_setup(load_config(example)).refiner
+    assert isinstance(refiner, PHAdaptive) and refiner.split_fraction == 0.6
+    path = tmp_path / "c.toml"
+    path.write_text(text.replace("split_fraction = 0.6", "split_fraction = 2.0"), "utf-8")
+    with pytest.raises(ff.FreefloatError, match="split_fraction"):
+        build_setup(load_config(path))
+
+
 @pytest.fixture(scope="module")
 def hyper_sensitive():
     spec = ff.problems.get("hyper_sensitive_50")
