@@ -77,7 +77,7 @@ class PHAdaptive:
         skips that mesh: 7-DOF reach 5 NLPs / 195 points against 6 / 203 (2.80 s against 3.50 s
         in-process, the mean of five alternated runs), dual arm 6 NLPs / 301 points, 13.1 s
         against 16.3 s (three), UR5 5 NLPs against 6, 7-DOF capture 5 against 8, each at the
-        same local minimum (J within 1e-8 relative). The spatial examples set it.
+        same local minimum (J within 8e-8 relative). The spatial examples set it.
 
     References
     ----------
