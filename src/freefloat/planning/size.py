@@ -196,8 +196,8 @@ def check_size(robot, max_joints: int = MAX_JOINTS) -> CostEstimate:
             'jit (the config default "auto") the first solve runs on TinyCC\'s unoptimized '
             "compile of the node derivatives, the optimized compile to C runs after it on a "
             "small machine, and later solves of this robot and cost run on that, several "
-            "times faster (measured on the 14-joint dual-arm satellite on 2 cores: 41-78 s "
-            "first, 13-19 s after).",
+            "times faster (measured on the 14-joint dual-arm satellite on 2 cores: 38-78 s "
+            "first, 12-19 s after).",
             UserWarning,
             stacklevel=4,  # check_size, __post_init__, __init__, the caller
         )
