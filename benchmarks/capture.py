@@ -100,6 +100,7 @@ def read_results(out: Path) -> dict[str, Any]:
         "max_simulation_error": summary.get("max_simulation_error"),
         "compile_time": sum(row.get("compile_time", 0.0) for row in history),
         "meshes_vm": codes.count("vm"),
+        "meshes_tinycc": codes.count("tinycc"),
         "meshes_compiled": codes.count("compiled"),
         "solve_wall_time": summary.get("solve_wall_time_s"),
         "process_wall_time": summary.get("wall_time_s"),
@@ -173,7 +174,7 @@ def markdown(report: dict[str, Any]) -> str:
         "simulation's max state error.",
         "",
         "| case | cache | wall s | CPU s | NLPs | IPOPT it. | points | J | capture time s | "
-        "sim error | meshes vm/compiled | after exit s | peak MB | status |",
+        "sim error | meshes vm/tcc/opt | after exit s | peak MB | status |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---|",
     ]
     for r in report["runs"]:
@@ -184,14 +185,17 @@ def markdown(report: dict[str, Any]) -> str:
             f"{fmt(r.get('ipopt_iterations'), 'd')} | {fmt(r.get('points'), 'd')} | "
             f"{fmt(r.get('objective'), '.10g')} | {fmt(capture.get('capture_time'), '.6f')} | "
             f"{fmt(r.get('max_simulation_error'), '.1e')} | "
-            f"{fmt(r.get('meshes_vm'), 'd')}/{fmt(r.get('meshes_compiled'), 'd')} | "
+            f"{fmt(r.get('meshes_vm'), 'd')}/{fmt(r.get('meshes_tinycc'), 'd')}/"
+            f"{fmt(r.get('meshes_compiled'), 'd')} | "
             f"{fmt(r.get('compile_after_exit'), '.1f')} | {fmt(r.get('peak_mb'), '.0f')} | "
             f"{r['status']} |"
         )
     lines += [
         "",
-        "meshes vm/compiled: how many meshes ran their node derivatives in CasADi's virtual "
-        'machine or compiled. The planar case made no library (`jit = "auto"` compiles only '
+        "meshes vm/tcc/opt: how many meshes ran their node derivatives in CasADi's virtual "
+        "machine, on TinyCC's compile of them (a first run, until the optimized library "
+        "exists) or on the optimized library. The planar case made no library "
+        '(`jit = "auto"` compiles only '
         "node derivatives of 100,000 instructions or more), so its cold and warm rows are a "
         "repeat: a measure of the noise.",
     ]
